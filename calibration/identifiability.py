@@ -1,0 +1,80 @@
+"""Identifiability checks shared by the fits: parameters on a bound, strongly correlated
+parameters, and residual structure the model cannot produce.
+
+Residual structure: the used samples are split into ``n_bins`` quantile bins of a covariate
+(default the model prediction); in each bin the median residual and its std error
+(1.2533 · s / sqrt(n_bin), s the robust residual scale) are computed. The model is flagged when
+some bin median is both significant (|median| > ``k_sigma`` std errors) and material
+(|median| > ``rel_tol`` × RMS of the model prediction over the used samples): a smooth systematic
+trend such as curvature from magnetic saturation or force lost to wheel slip.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from calibration.robust_regression import mad_scale
+
+
+@dataclass(frozen=True)
+class StructureCheck:
+    flagged: bool
+    worst_bin_median: float
+    worst_bin_z: float
+    relative: float  # |worst median| / RMS(model)
+    bin_centres: np.ndarray
+    bin_medians: np.ndarray
+
+    def describe(self, unit: str) -> str:
+        return (f"residual structure: median residual {self.worst_bin_median:.3g} {unit} in one "
+                f"bin of the prediction ({self.worst_bin_z:.1f} std errors, "
+                f"{100 * self.relative:.1f} % of the RMS prediction)")
+
+
+def residual_structure(residuals: np.ndarray, covariate: np.ndarray, model: np.ndarray, *,
+                       n_bins: int = 8, k_sigma: float = 4.0, rel_tol: float = 0.03,
+                       min_per_bin: int = 10) -> StructureCheck:
+    """Binned-median residual test described in the module docstring."""
+    r = np.asarray(residuals, float)
+    c = np.asarray(covariate, float)
+    n = r.size
+    empty = StructureCheck(False, 0.0, 0.0, 0.0, np.zeros(0), np.zeros(0))
+    if n < n_bins * min_per_bin:
+        return empty
+    s = mad_scale(r)
+    ref = float(np.sqrt(np.mean(np.asarray(model, float) ** 2)))
+    if s <= 0 or ref <= 0:
+        return empty
+    edges = np.unique(np.quantile(c, np.linspace(0, 1, n_bins + 1)))
+    which = np.clip(np.searchsorted(edges, c, side="right") - 1, 0, len(edges) - 2)
+    centres, medians, zs = [], [], []
+    for b in range(len(edges) - 1):
+        sel = which == b
+        if sel.sum() < min_per_bin:
+            continue
+        med = float(np.median(r[sel]))
+        se = 1.2533 * s / np.sqrt(sel.sum())
+        centres.append(float(np.median(c[sel])))
+        medians.append(med)
+        zs.append(abs(med) / se)
+    if not medians:
+        return empty
+    medians_a = np.array(medians)
+    zs_a = np.array(zs)
+    rel = np.abs(medians_a) / ref
+    bad = (zs_a > k_sigma) & (rel > rel_tol)
+    i = int(np.argmax(np.where(bad, rel, -1.0))) if bad.any() else int(np.argmax(rel))
+    return StructureCheck(bool(bad.any()), float(medians_a[i]), float(zs_a[i]), float(rel[i]),
+                          np.array(centres), medians_a)
+
+
+def max_abs_correlation(corr: np.ndarray, index: int) -> tuple[float, int]:
+    """Largest |correlation| of parameter ``index`` with any other parameter, and which."""
+    c = np.abs(np.asarray(corr, float)[index]).copy()
+    c[index] = 0.0
+    if c.size <= 1:
+        return 0.0, -1
+    j = int(np.argmax(c))
+    return float(c[j]), j

@@ -1,0 +1,165 @@
+"""Huber-loss linear regression through cvxpy, with the M-estimator covariance.
+
+Model ``y = X β + e``. β minimises Σ huber((y − Xβ)/s, k) subject to optional bounds and linear
+inequalities ``A_ge β ≥ b_ge``; ``s`` is a robust residual scale (1.4826 · MAD), re-estimated once
+after a first solve. Covariance (Huber 1981, eq. 7.6.5, the "H1" form)::
+
+    Cov(β) = K² · s² · [Σ ψ(r/s)² / (n − p)] / [mean ψ'(r/s)]² · (XᵀX)⁻¹,
+    K = 1 + (p/n) · (1 − m)/m,  m = mean ψ'
+
+where ψ is the Huber score (clip at ±k). For time-ordered samples the covariance is inflated by
+the AR(1) factor (1 + ρ₁)/(1 − ρ₁) with ρ₁ the lag-1 autocorrelation of the residuals (clipped to
+[0, 0.99]), so serially correlated residuals do not give over-confident intervals.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+
+HUBER_K = 1.345  # 95 % efficiency at the normal distribution
+_SOLVERS = ("CLARABEL", "OSQP", "SCS")
+
+
+@dataclass(frozen=True)
+class RobustFit:
+    beta: np.ndarray
+    cov: np.ndarray
+    residuals: np.ndarray  # y − Xβ, original units
+    scale: float  # robust residual scale s
+    inliers: np.ndarray  # |r/s| ≤ k
+    dof: int
+    ar1: float  # lag-1 autocorrelation used for the inflation (0 when not time-ordered)
+    at_lower: np.ndarray
+    at_upper: np.ndarray
+    solver: str
+
+    @property
+    def std_errors(self) -> np.ndarray:
+        return np.sqrt(np.clip(np.diag(self.cov), 0.0, None))
+
+    @property
+    def correlation(self) -> np.ndarray:
+        se = self.std_errors
+        with np.errstate(invalid="ignore", divide="ignore"):
+            c = self.cov / np.outer(se, se)
+        return np.nan_to_num(c, nan=0.0)
+
+
+def mad_scale(r: np.ndarray) -> float:
+    """1.4826 · median |r − median r| (consistent σ at the normal distribution)."""
+    if r.size == 0:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(r - np.median(r))))
+
+
+def lag1_autocorrelation(r: np.ndarray) -> float:
+    if r.size < 3:
+        return 0.0
+    d = r - r.mean()
+    den = float(d @ d)
+    return float(d[1:] @ d[:-1] / den) if den > 0 else 0.0
+
+
+def _solve(problem: cp.Problem) -> str:
+    last = None
+    installed = set(cp.installed_solvers())
+    for name in _SOLVERS:
+        if name not in installed:
+            continue
+        try:
+            problem.solve(solver=name)
+        except cp.error.SolverError as exc:  # try the next installed solver
+            last = exc
+            continue
+        if problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            return name
+    raise RuntimeError(f"cvxpy could not solve the regression (last status {problem.status}, "
+                       f"error {last})")
+
+
+def huber_regression(X: np.ndarray, y: np.ndarray, *, lower: np.ndarray | None = None,
+                     upper: np.ndarray | None = None, A_ge: np.ndarray | None = None,
+                     b_ge: np.ndarray | None = None, k: float = HUBER_K,
+                     time_ordered: bool = True, loss: str = "huber") -> RobustFit:
+    """Fit y ≈ Xβ with Huber loss (``loss="huber"``) or plain least squares (``"ls"``).
+
+    Columns are scaled to unit RMS inside for conditioning; bounds and constraints are in the
+    original units. Returns β, its covariance (module docstring) and the residuals.
+    """
+    X = np.asarray(X, dtype=float)
+    y = np.asarray(y, dtype=float)
+    n, p = X.shape
+    if n <= p:
+        raise ValueError(f"need more samples ({n}) than parameters ({p})")
+    col = np.sqrt(np.mean(X**2, axis=0))
+    col[col == 0] = 1.0
+    Xs = X / col
+    beta_s = cp.Variable(p)
+    beta = cp.multiply(1.0 / col, beta_s)  # original units: β = β_s / col
+    cons = []
+    if lower is not None:
+        lo = np.asarray(lower, float)
+        idx = np.isfinite(lo)
+        if idx.any():
+            cons.append(beta[np.flatnonzero(idx)] >= lo[idx])
+    if upper is not None:
+        hi = np.asarray(upper, float)
+        idx = np.isfinite(hi)
+        if idx.any():
+            cons.append(beta[np.flatnonzero(idx)] <= hi[idx])
+    if A_ge is not None:
+        cons.append(np.asarray(A_ge, float) @ beta >= np.asarray(b_ge, float))
+
+    # initial scale from ordinary least squares (unconstrained)
+    b0, *_ = np.linalg.lstsq(Xs, y, rcond=None)
+    s = mad_scale(y - Xs @ b0)
+    y_rms = float(np.sqrt(np.mean(y**2))) or 1.0
+    s = max(s, 1e-9 * y_rms)
+    solver = ""
+    iterations = 2 if loss == "huber" else 1
+    for _ in range(iterations):
+        if loss == "huber":
+            obj = cp.sum(cp.huber((y - Xs @ beta_s) / s, k))
+        else:
+            obj = cp.sum_squares((y - Xs @ beta_s) / s)
+        solver = _solve(cp.Problem(cp.Minimize(obj), cons))
+        r = y - Xs @ beta_s.value
+        s_new = mad_scale(r)
+        if s_new <= 0:
+            break
+        s = max(s_new, 1e-9 * y_rms)
+    b = beta_s.value / col
+    r = y - X @ b
+
+    u = r / s
+    if loss == "huber":
+        psi = np.clip(u, -k, k)
+        dpsi = (np.abs(u) <= k).astype(float)
+    else:
+        psi, dpsi = u, np.ones_like(u)
+    m = max(float(dpsi.mean()), 1.0 / n)
+    kk = 1.0 + (p / n) * (1.0 - m) / m
+    xtx_inv = np.linalg.pinv(Xs.T @ Xs)
+    cov_s = kk**2 * s**2 * (float(psi @ psi) / (n - p)) / m**2 * xtx_inv
+    rho = 0.0
+    if time_ordered:
+        rho = float(np.clip(lag1_autocorrelation(psi), 0.0, 0.99))
+        cov_s = cov_s * (1.0 + rho) / (1.0 - rho)
+    cov = cov_s / np.outer(col, col)
+    se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    tol = np.maximum(1e-6 * np.abs(b), 1e-3 * se) + 1e-12
+    at_lower = np.zeros(p, bool) if lower is None else np.abs(b - np.asarray(lower, float)) <= tol
+    at_upper = np.zeros(p, bool) if upper is None else np.abs(b - np.asarray(upper, float)) <= tol
+    return RobustFit(beta=b, cov=cov, residuals=r, scale=float(s), inliers=np.abs(u) <= k,
+                     dof=n - p, ar1=rho, at_lower=at_lower, at_upper=at_upper, solver=solver)
+
+
+def ratio_std_error(a: float, se_a: float, b: float, se_b: float) -> float:
+    """Delta-method std error of a/b for independent a, b."""
+    if b == 0:
+        return math.inf
+    return abs(a / b) * math.hypot(se_a / a if a else 0.0, se_b / b)

@@ -1,0 +1,173 @@
+"""Runs as the fits take them: a canonical-channel DataFrame plus a little metadata.
+
+Dyno channels (SI): ``time_s``, ``motor_speed_rpm``, ``shaft_torque_nm`` (at the motor, or at the
+wheel hub when ``measured_at == "wheel"``), ``phase_current_a`` (RMS), ``dc_voltage_v``,
+``dc_current_a``, optional ``torque_cmd_nm``, ``motor_temp_c``. Track channels: ``time_s``,
+``speed_mps``, ``accel_long_mps2``, ``motor_speed_rpm_<corner>``, ``phase_current_a_<corner>``,
+``torque_cmd_nm_<corner>``, ``pack_voltage_v``, ``pack_current_a`` (positive = discharge),
+``soc`` (0..1), optional ``lap``, ``brake_pressure_bar``.
+
+Steady-state rule (``steady_mask``): derivatives are Savitzky–Golay first derivatives (cubic,
+window ``window_s``, default 0.1 s) of the channel on its time base; a sample is transient when
+|dI/dt| > ``max_di_dt_a_per_s`` or |dω/dt| > ``max_dw_dt_radps2``, and the transient mask is
+widened by ``settle_s`` on both sides (sensor and controller lag). Samples are also excluded at
+gaps in time (> 5 median steps) where derivatives are undefined.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy.signal import savgol_filter
+
+RPM_TO_RADPS = 2.0 * np.pi / 60.0
+CORNERS = ("fl", "fr", "rl", "rr")
+FRONT = ("fl", "fr")
+REAR = ("rl", "rr")
+
+
+@dataclass(frozen=True)
+class DynoRun:
+    """A dyno run: DataFrame in canonical channels and where the torque was measured.
+
+    ``measured_at`` is ``"shaft"`` (torque at the motor) or ``"wheel"`` (at the hub, after a
+    transmission of ratio ``gear_ratio`` and efficiency ``transmission_efficiency`` if known).
+    """
+
+    data: pd.DataFrame
+    measured_at: str = "shaft"
+    gear_ratio: float | None = None
+    transmission_efficiency: float | None = None
+    transmission_efficiency_std: float = 0.0
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        if self.measured_at not in ("shaft", "wheel"):
+            raise ValueError(f"run {self.name!r}: measured_at must be 'shaft' or 'wheel', "
+                             f"got {self.measured_at!r}")
+        if self.measured_at == "wheel" and not (self.gear_ratio and self.gear_ratio > 0):
+            raise ValueError(f"run {self.name!r}: a wheel-hub run needs a positive gear_ratio")
+
+    @classmethod
+    def from_meta(cls, data: pd.DataFrame, meta: Mapping[str, Any] | None = None) -> "DynoRun":
+        meta = dict(meta or {})
+        return cls(data=data, measured_at=str(meta.get("measured_at", "shaft")),
+                   gear_ratio=meta.get("gear_ratio"),
+                   transmission_efficiency=meta.get("transmission_efficiency"),
+                   transmission_efficiency_std=float(meta.get("transmission_efficiency_std", 0.0)),
+                   name=str(meta.get("name", meta.get("run", ""))))
+
+
+@dataclass(frozen=True)
+class TrackVehicle:
+    """Constants the track fits need (SI). ``gear_ratio`` and ``kt_nm_per_a`` map axle → value.
+
+    Road load: F = m·a + ½·ρ·CdA·v² + Crr·(m·g + ½·ρ·ClA·v²) + m·g·sin(grade).
+    """
+
+    mass_kg: float
+    wheel_radius_m: float
+    gear_ratio: Mapping[str, float]
+    cd_a_m2: float
+    rho_kgpm3: float = 1.15
+    crr: float = 0.015
+    cl_a_m2: float = 0.0
+    g_mps2: float = 9.81
+    grade_rad: float = 0.0
+    driven_axles: tuple[str, ...] = ("front", "rear")
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+
+def as_runs(runs: Any, meta: Mapping[str, Any] | None = None) -> list[DynoRun]:
+    """Accept a DataFrame, a DynoRun or a sequence of them."""
+    if isinstance(runs, DynoRun):
+        return [runs]
+    if isinstance(runs, pd.DataFrame):
+        return [DynoRun.from_meta(runs, meta)]
+    if isinstance(runs, Sequence):
+        out: list[DynoRun] = []
+        for r in runs:
+            out.extend(as_runs(r, meta))
+        return out
+    raise TypeError(f"expected a DataFrame, DynoRun or a sequence of them, got {type(runs)}")
+
+
+def as_frames(runs: Any) -> list[pd.DataFrame]:
+    if isinstance(runs, pd.DataFrame):
+        return [runs]
+    if isinstance(runs, DynoRun):
+        return [runs.data]
+    return [f for r in runs for f in as_frames(r)]
+
+
+def require(df: pd.DataFrame, columns: Sequence[str]) -> list[str]:
+    """Names of required columns missing from ``df`` (or all-NaN there)."""
+    return [c for c in columns if c not in df.columns or not df[c].notna().any()]
+
+
+def column(df: pd.DataFrame, name: str) -> np.ndarray:
+    return df[name].to_numpy(dtype=float)
+
+
+def savgol_derivative(t_s: np.ndarray, x: np.ndarray, window_s: float = 0.1) -> np.ndarray:
+    """d x / d t by a cubic Savitzky–Golay filter over ``window_s`` (uniform-step assumption)."""
+    n = x.size
+    if n < 5:
+        return np.gradient(x, t_s) if n >= 2 else np.zeros(n)
+    dt = float(np.median(np.diff(t_s)))
+    if not dt > 0:
+        raise ValueError("time_s must increase")
+    w = int(round(window_s / dt)) | 1
+    w = max(5, min(w, n if n % 2 else n - 1))
+    xf = np.nan_to_num(x, nan=float(np.nanmedian(x)) if np.isfinite(x).any() else 0.0)
+    return savgol_filter(xf, w, 3, deriv=1, delta=dt)
+
+
+def dilate(mask: np.ndarray, t_s: np.ndarray, pad_s: float) -> np.ndarray:
+    """Widen True regions of ``mask`` by ``pad_s`` seconds on both sides."""
+    if pad_s <= 0 or not mask.any():
+        return mask.copy()
+    dt = float(np.median(np.diff(t_s))) if t_s.size > 1 else 1.0
+    k = int(np.ceil(pad_s / dt))
+    kernel = np.ones(2 * k + 1)
+    return np.convolve(mask.astype(float), kernel, mode="same") > 0
+
+
+def steady_mask(t_s: np.ndarray, current_a: np.ndarray, speed_radps: np.ndarray | None, *,
+                max_di_dt_a_per_s: float = 200.0, max_dw_dt_radps2: float = 50.0,
+                window_s: float = 0.1, settle_s: float = 0.05) -> tuple[np.ndarray, dict]:
+    """True where the run is in steady state by the rule in the module docstring."""
+    t = np.asarray(t_s, float)
+    di = np.abs(savgol_derivative(t, np.asarray(current_a, float), window_s))
+    transient = di > max_di_dt_a_per_s
+    dw = np.zeros_like(di)
+    if speed_radps is not None:
+        dw = np.abs(savgol_derivative(t, np.asarray(speed_radps, float), window_s))
+        transient |= dw > max_dw_dt_radps2
+    if t.size > 2:
+        step = np.diff(t)
+        gap = step > 5 * np.median(step)
+        if gap.any():
+            g = np.zeros(t.size, bool)
+            g[1:] |= gap
+            g[:-1] |= gap
+            transient |= g
+    transient = dilate(transient, t, settle_s)
+    return ~transient, {"di_dt_a_per_s": di, "dw_dt_radps2": dw}
+
+
+def corner_view(df: pd.DataFrame, corner: str) -> pd.DataFrame:
+    """One corner of a track log with dyno-style names (``phase_current_a``, ``torque_cmd_nm``,
+    ``motor_speed_rpm``) so controller fits read dyno and track runs alike."""
+    if corner not in CORNERS:
+        raise ValueError(f"corner must be one of {CORNERS}, got {corner!r}")
+    out = pd.DataFrame({"time_s": df["time_s"].to_numpy(float)})
+    for base in ("phase_current_a", "torque_cmd_nm", "motor_speed_rpm"):
+        name = f"{base}_{corner}"
+        if name in df.columns:
+            out[base] = df[name].to_numpy(float)
+    return out
