@@ -1,0 +1,46 @@
+"""Accumulator: cells in series x parallel, OCV(SOC), internal resistance (guide, "Accumulator
+Energy Determination").
+
+    OCV_pack = N_s * OCV_cell(SOC)          (piecewise linear in SOC)
+    R_pack   = N_s / N_p * R_cell
+    V_term   = OCV - I R,   P_term = V_term I,   P_cells = OCV I = P_term + I^2 R
+Given the terminal power P the current is the smaller root of R I^2 - OCV I + P = 0; the pack can
+deliver at most OCV^2 / (4 R) (then V_term = OCV / 2).
+"""
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def ocv_v(soc_knots, cell_ocv_knots, n_series, soc):
+    """Pack open-circuit voltage [V] at state of charge soc (0..1, clipped)."""
+    n = soc_knots.shape[0]
+    if soc <= soc_knots[0]:
+        return n_series * cell_ocv_knots[0]
+    for k in range(1, n):
+        if soc <= soc_knots[k]:
+            f = (soc - soc_knots[k - 1]) / (soc_knots[k] - soc_knots[k - 1])
+            return n_series * (cell_ocv_knots[k - 1] + f * (cell_ocv_knots[k] - cell_ocv_knots[k - 1]))
+    return n_series * cell_ocv_knots[n - 1]
+
+
+@njit(cache=True, inline="always")
+def current_for_power_a(ocv, r_ohm, p_term_w):
+    """Pack current [A] (positive = discharge) that delivers terminal power p_term_w [W].
+
+    Returns NaN if the power exceeds the pack's maximum OCV^2 / (4 R).
+    """
+    if r_ohm <= 0.0:
+        return p_term_w / ocv
+    disc = ocv * ocv - 4.0 * r_ohm * p_term_w
+    if disc < 0.0:
+        return math.nan
+    return (ocv - math.sqrt(disc)) / (2.0 * r_ohm)
+
+
+@njit(cache=True, inline="always")
+def max_power_w(ocv, r_ohm):
+    """Largest terminal power [W] the pack can deliver at this OCV."""
+    return ocv * ocv / (4.0 * r_ohm)

@@ -1,0 +1,198 @@
+"""Tractive force at each contact patch: grip, motors, transmissions and power limits combined.
+
+For each driven tire  F_x = min(F_grip, F_motor), F_motor = T_max(omega_m, V_dc) N eta / r_tire
+(guide, Step 1 Part C, per tire from Step 2 on). Layouts: an ideal axle always uses the grip
+(traction-limit cases); two motors per axle drive one wheel each; one motor per axle drives both
+wheels through an open differential (equal force left and right, so the weaker wheel limits).
+Wheel speeds differ across the axle in a turn: v_wheel = v (1 -+ kappa tw / 2).
+
+Work array ``w`` rows (each 4 tires fl, fr, rl, rr): see the constants below.
+"""
+
+import math
+
+from numba import njit
+
+from models.aero import downforce_n
+from models.bicycle import bicycle_loads
+from models.kernel import BICYCLE, PL_ELEC, PL_MECH, POINT_MASS
+from models.motor import dc_power_w, motor_loss_w, torque_limit_nm
+from models.point_mass import point_mass_loads
+from models.power_limit import mechanical_scale, quadratic_scale
+from models.two_track import longitudinal_capacity, two_track_loads
+
+FZ, FX, GRIP, MOTOR, FY, LIMIT, W_MOTOR, T_MOTOR, I_PHASE, P_LOSS, P_DC = range(11)
+N_WORK_ROWS = 11
+LIM_GRIP, LIM_MOTOR, LIM_POWER, LIM_UNDRIVEN = 0.0, 1.0, 2.0, 3.0
+
+
+@njit(cache=True, inline="always")
+def wheel_speed_mps(p, tire, speed_mps, kappa_1pm):
+    """Ground speed of one tire's centre in a turn of curvature kappa (left positive)."""
+    tw = p.track_f_m if tire < 2 else p.track_r_m
+    side = -1.0 if tire % 2 == 0 else 1.0  # left tires are inside a left turn
+    return speed_mps * (1.0 + side * kappa_1pm * 0.5 * tw)
+
+
+@njit(cache=True, inline="always")
+def motor_caps(p, speed_mps, kappa_1pm, v_dc, w):
+    """Fill w[MOTOR] with the force [N] each tire's drive can deliver at this speed and DC
+    voltage (inf for an ideal axle, 0 for an undriven one). Independent of load transfer, so
+    solvers evaluate it once per step."""
+    r = p.radius_m
+    for axle in range(2):
+        i, j = 2 * axle, 2 * axle + 1
+        if p.driven[axle] == 0.0:
+            w[MOTOR, i] = 0.0
+            w[MOTOR, j] = 0.0
+        elif p.ideal[axle] != 0.0:
+            w[MOTOR, i] = math.inf
+            w[MOTOR, j] = math.inf
+        else:
+            n = p.gear[axle]
+            ratio = n * p.eta_trans[axle] / r
+            if p.n_motors[axle] == 2.0:
+                for k in (i, j):
+                    wm = wheel_speed_mps(p, k, speed_mps, kappa_1pm) / r * n
+                    t = torque_limit_nm(p.kt[axle], p.i_max[axle], p.p_max[axle], p.ke[axle],
+                                        p.r_phase[axle], p.w_max[axle], p.flux_weak[axle] != 0.0,
+                                        wm, v_dc)
+                    w[MOTOR, k] = t * ratio
+            else:
+                wm = speed_mps / r * n
+                t = torque_limit_nm(p.kt[axle], p.i_max[axle], p.p_max[axle], p.ke[axle],
+                                    p.r_phase[axle], p.w_max[axle], p.flux_weak[axle] != 0.0,
+                                    wm, v_dc)
+                w[MOTOR, i] = 0.5 * t * ratio
+                w[MOTOR, j] = 0.5 * t * ratio
+
+
+@njit(cache=True, inline="always")
+def tractive_forces(p, model, speed_mps, ax_mps2, ay_mps2, w):
+    """Tire forces w[FX] = min(grip, drive) before any power limit, given the drive capacity
+    already in w[MOTOR] (``motor_caps``). Returns the lateral utilisation (> 1: the turn cannot
+    be held at this speed)."""
+    df = downforce_n(p.rho, p.c_df, p.area_m2, speed_mps)
+    fz = w[FZ]
+    if model == POINT_MASS:
+        point_mass_loads(p.mass_kg, df, fz)
+    elif model == BICYCLE:
+        bicycle_loads(p, df, ax_mps2, fz)
+    else:
+        two_track_loads(p, df, ax_mps2, ay_mps2, fz)
+    util = longitudinal_capacity(p, fz, ay_mps2, w[GRIP], w[FY])
+    for axle in range(2):
+        i, j = 2 * axle, 2 * axle + 1
+        if p.driven[axle] == 0.0:
+            w[GRIP, i] = 0.0
+            w[GRIP, j] = 0.0
+        elif p.ideal[axle] == 0.0 and p.n_motors[axle] == 1.0:
+            weaker = min(w[GRIP, i], w[GRIP, j])  # open differential: equal torque both sides
+            w[GRIP, i] = weaker
+            w[GRIP, j] = weaker
+    if model == POINT_MASS:
+        grip = 0.0
+        motor = 0.0
+        for k in range(4):
+            grip += w[GRIP, k]
+            motor += w[MOTOR, k]
+        total = min(grip, motor)
+        for k in range(4):
+            w[FX, k] = total * w[GRIP, k] / grip if grip > 0.0 else 0.0
+            w[LIMIT, k] = LIM_GRIP if grip <= motor else LIM_MOTOR
+    else:
+        for k in range(4):
+            if w[GRIP, k] <= w[MOTOR, k]:
+                w[FX, k] = w[GRIP, k]
+                w[LIMIT, k] = LIM_GRIP
+            else:
+                w[FX, k] = w[MOTOR, k]
+                w[LIMIT, k] = LIM_MOTOR
+    for axle in range(2):
+        if p.driven[axle] == 0.0:
+            w[LIMIT, 2 * axle] = LIM_UNDRIVEN
+            w[LIMIT, 2 * axle + 1] = LIM_UNDRIVEN
+    return util
+
+
+@njit(cache=True, inline="always")
+def motor_states(p, speed_mps, kappa_1pm, w):
+    """From the tire forces w[FX] fill motor speed, shaft torque, phase current, loss and DC power
+    per tire (a single axle motor is reported half on each wheel). Returns total DC power [W]."""
+    r = p.radius_m
+    total = 0.0
+    for axle in range(2):
+        for k in (2 * axle, 2 * axle + 1):
+            w[W_MOTOR, k] = 0.0
+            w[T_MOTOR, k] = 0.0
+            w[I_PHASE, k] = 0.0
+            w[P_LOSS, k] = 0.0
+            w[P_DC, k] = 0.0
+        if p.driven[axle] == 0.0 or p.ideal[axle] != 0.0:
+            continue
+        n = p.gear[axle]
+        eta = p.eta_trans[axle]
+        for k in (2 * axle, 2 * axle + 1):
+            if p.n_motors[axle] == 2.0:
+                wm = wheel_speed_mps(p, k, speed_mps, kappa_1pm) / r * n
+            else:
+                wm = speed_mps / r * n
+            f = w[FX, k]
+            # motoring: T_m = F r / (N eta); regenerating: T_m = F r eta / N
+            tm = f * r / (n * eta) if f >= 0.0 else f * r * eta / n
+            w[W_MOTOR, k] = wm
+            w[T_MOTOR, k] = tm
+            w[I_PHASE, k] = abs(tm) / p.kt[axle]
+            # speed losses belong to the motor, not to each wheel of a shared motor
+            share = 1.0 if p.n_motors[axle] == 2.0 else 0.5
+            loss = (motor_loss_w(tm, wm, p.kt[axle], p.ke[axle], p.r_phase[axle], 0.0)
+                    / (share * share) * share
+                    + share * p.ke[axle] * wm * p.i0[axle])
+            pin = tm * wm + loss
+            pdc = pin / p.eta_inv[axle] if pin >= 0.0 else pin * p.eta_inv[axle]
+            w[P_LOSS, k] = loss + (pdc - pin)
+            w[P_DC, k] = pdc
+            total += pdc
+    return total
+
+
+@njit(cache=True, inline="always")
+def power_scale(p, speed_mps, kappa_1pm, limit_elec_w, w):
+    """Common scale factor k <= 1 for all tire forces w[FX] that respects the mechanical limit
+    (sum F_x v) and the electrical one (DC power at the accumulator terminals, ``limit_elec_w``;
+    inf for none). Electrical: P_dc(k) = a k^2 + b k + c summed over the motors."""
+    k = 1.0
+    if p.pl_mode == PL_MECH:
+        total = 0.0
+        for i in range(4):
+            total += w[FX, i]
+        k = mechanical_scale(total, speed_mps, p.pl_w)
+    if limit_elec_w < math.inf:
+        a = 0.0
+        b = 0.0
+        c = 0.0
+        r = p.radius_m
+        for axle in range(2):
+            if p.driven[axle] == 0.0 or p.ideal[axle] != 0.0:
+                continue
+            n = p.gear[axle]
+            inv = 1.0 / p.eta_inv[axle]
+            t_per_f = r / (n * p.eta_trans[axle])
+            i, j = 2 * axle, 2 * axle + 1
+            if p.n_motors[axle] == 2.0:
+                for q in (i, j):
+                    wm = wheel_speed_mps(p, q, speed_mps, kappa_1pm) / r * n
+                    tm = w[FX, q] * t_per_f
+                    cur = tm / p.kt[axle]
+                    a += cur * cur * p.r_phase[axle] * inv
+                    b += tm * wm * inv
+                    c += p.ke[axle] * wm * p.i0[axle] * inv
+            else:
+                wm = speed_mps / r * n
+                tm = (w[FX, i] + w[FX, j]) * t_per_f
+                cur = tm / p.kt[axle]
+                a += cur * cur * p.r_phase[axle] * inv
+                b += tm * wm * inv
+                c += p.ke[axle] * wm * p.i0[axle] * inv
+        k = min(k, quadratic_scale(a, b, c, limit_elec_w))
+    return k

@@ -1,0 +1,116 @@
+"""Pack a ``Vehicle`` dataclass tree into the flat NamedTuple the compiled physics functions take.
+
+Numba-compiled functions never see dataclasses; they take ``VehicleKernel`` (floats, ints and small
+arrays). Per-axle quantities are arrays of length 2 indexed 0 = front, 1 = rear.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from models.params import PowerLimitMode, SplitStrategy, Vehicle
+
+POINT_MASS, BICYCLE, TWO_TRACK = 0, 1, 2
+MODEL_CODES = {"point_mass": POINT_MASS, "bicycle": BICYCLE, "two_track": TWO_TRACK}
+PL_NONE, PL_MECH, PL_ELEC = 0, 1, 2
+_PL_CODES = {PowerLimitMode.none: PL_NONE, PowerLimitMode.mechanical: PL_MECH,
+             PowerLimitMode.electrical: PL_ELEC}
+
+
+class VehicleKernel(NamedTuple):
+    mass_kg: float
+    cg_height_m: float
+    wheelbase_m: float
+    track_f_m: float
+    track_r_m: float
+    swd: float
+    lltd_front: float
+    c_rr: float
+    radius_m: float
+    mu_long: float
+    mu_lat: float
+    load_sens: float
+    ref_load_n: float
+    c_df: float
+    c_d: float
+    area_m2: float
+    cp: float
+    rho: float
+    # per axle [front, rear]
+    driven: np.ndarray
+    ideal: np.ndarray  # driven with no motor model: always rides the traction limit
+    n_motors: np.ndarray
+    gear: np.ndarray
+    eta_trans: np.ndarray
+    kt: np.ndarray
+    i_max: np.ndarray
+    p_max: np.ndarray  # 0: no power cap
+    ke: np.ndarray
+    r_phase: np.ndarray
+    i0: np.ndarray
+    eta_inv: np.ndarray
+    w_max: np.ndarray
+    flux_weak: np.ndarray
+    # accumulator
+    has_acc: bool
+    n_series: float
+    r_pack: float
+    capacity_c: float  # pack capacity [C]
+    ocv_soc: np.ndarray
+    ocv_cell: np.ndarray
+    soc0: float
+    soc_min: float
+    # power limit
+    pl_mode: int
+    pl_w: float
+    split_opt: bool
+    regen: bool
+
+
+def pack(v: Vehicle) -> VehicleKernel:
+    """Flatten a validated Vehicle for the compiled kernels."""
+    axles = (v.front, v.rear)
+
+    def per_axle(fn, default=0.0):
+        return np.array([fn(a) if (a.driven and a.motor is not None) else default for a in axles],
+                        dtype=np.float64)
+
+    acc = v.accumulator
+    lltd = (1.0 - v.swd) if v.lltd_front is None else v.lltd_front
+    return VehicleKernel(
+        mass_kg=float(v.mass_kg), cg_height_m=float(v.cg_height_m), wheelbase_m=float(v.wheelbase_m),
+        track_f_m=float(v.track_front_m), track_r_m=float(v.track_rear_m), swd=float(v.swd),
+        lltd_front=float(lltd), c_rr=float(v.rolling_resistance), radius_m=float(v.tire_radius_m),
+        mu_long=float(v.mu_long), mu_lat=float(v.mu_lat), load_sens=float(v.load_sensitivity),
+        ref_load_n=float(v.reference_load_n), c_df=float(v.c_df), c_d=float(v.c_d),
+        area_m2=float(v.frontal_area_m2), cp=float(v.cp), rho=float(v.air_density_kgpm3),
+        driven=np.array([float(a.driven) for a in axles]),
+        ideal=np.array([float(a.driven and a.motor is None) for a in axles]),
+        n_motors=np.array([float(a.motors) for a in axles]),
+        gear=np.array([float(a.gear_ratio) for a in axles]),
+        eta_trans=np.array([float(a.transmission_efficiency) for a in axles]),
+        kt=per_axle(lambda a: a.motor.kt_nm_per_a, 1.0),
+        i_max=per_axle(lambda a: a.motor.phase_current_limit_a),
+        p_max=per_axle(lambda a: a.motor.peak_power_w or 0.0),
+        ke=per_axle(lambda a: a.motor.ke, 1.0),
+        r_phase=per_axle(lambda a: a.motor.phase_resistance_ohm),
+        i0=per_axle(lambda a: a.motor.no_load_current_a),
+        eta_inv=per_axle(lambda a: a.motor.inverter_efficiency, 1.0),
+        w_max=per_axle(lambda a: a.motor.max_speed_rpm * math.pi / 30.0, math.inf),
+        flux_weak=per_axle(lambda a: float(a.motor.flux_weakening)),
+        has_acc=acc is not None,
+        n_series=float(acc.cells_series) if acc else 0.0,
+        r_pack=float(acc.resistance_ohm) if acc else 0.0,
+        capacity_c=float(acc.capacity_ah * 3600.0) if acc else 0.0,
+        ocv_soc=np.asarray(acc.ocv_soc if acc else [0.0, 1.0], dtype=np.float64),
+        ocv_cell=np.asarray(acc.ocv_v if acc else [0.0, 0.0], dtype=np.float64),
+        soc0=float(acc.initial_soc) if acc else 1.0,
+        soc_min=float(acc.min_soc) if acc else 0.0,
+        pl_mode=_PL_CODES[v.power_limit.mode],
+        pl_w=float(v.power_limit.effective_limit_w),
+        split_opt=v.power_limit.split == SplitStrategy.optimal,
+        regen=bool(v.regen_enabled),
+    )

@@ -1,0 +1,229 @@
+"""Time-domain straight-line solver (guide, Steps 1-3 acceleration event).
+
+Semi-implicit (symplectic) Euler, dt = 1e-3 s by default:
+    v_i = v_{i-1} + a_{i-1} dt,   x_i = x_{i-1} + v_i dt.
+At each step the quasi-steady-state longitudinal load transfer is solved as a = F(a) / m (guide,
+Step 2) by secant iteration from an extrapolated guess, to |F(a)/m - a| <= tol (1e-6 m/s^2 moves
+the 75 m finish by micrometres), at most ``max_iter`` evaluations; a step that does not converge is
+counted and reported, never looped on.
+The pack voltage that limits the motors' back-EMF speed is the previous step's terminal voltage
+(voltage sag under load), the same one-step lag the guide uses for v.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from models.accumulator import current_for_power_a, max_power_w, ocv_v
+from models.aero import drag_n, downforce_n
+from models.drive import (FX, FZ, GRIP, I_PHASE, LIMIT, LIM_POWER, MOTOR, N_WORK_ROWS, P_DC,
+                          P_LOSS, T_MOTOR, W_MOTOR, motor_caps, motor_states, power_scale,
+                          tractive_forces)
+from models.kernel import MODEL_CODES, PL_ELEC, pack
+from models.params import G_MPS2, Vehicle
+
+SCALAR_COLUMNS = ["time_s", "distance_m", "speed_mps", "accel_mps2", "drag_n", "downforce_n",
+                  "rolling_n", "power_limited", "power_scale", "lt_iterations", "lifted_wheels",
+                  "p_mech_w", "p_terminal_w", "p_cells_w", "p_pack_loss_w", "p_motor_loss_w",
+                  "pack_voltage_v", "pack_current_a", "soc", "ocv_v"]
+TIRE_BLOCKS = [("fz_n", FZ), ("fx_n", FX), ("fx_grip_n", GRIP), ("fx_motor_n", MOTOR),
+               ("limit", LIMIT), ("motor_speed_radps", W_MOTOR), ("motor_torque_nm", T_MOTOR),
+               ("phase_current_a", I_PHASE), ("p_motor_loss_w", P_LOSS), ("p_dc_w", P_DC)]
+TIRES = ("fl", "fr", "rl", "rr")
+N_SCALAR = len(SCALAR_COLUMNS)
+N_COLS = N_SCALAR + 4 * len(TIRE_BLOCKS)
+_BLOCK_ROWS = np.array([row for _, row in TIRE_BLOCKS], dtype=np.int64)
+LIMIT_NAMES = {0: "grip", 1: "motor", 2: "power", 3: "undriven"}
+
+
+class SimulationError(RuntimeError):
+    """The event could not be completed (e.g. the car never reaches the finish)."""
+
+
+@njit(cache=True, inline="always")
+def _accel_of(p, model, v, a, limit_elec, kappa, w):
+    """F(a) / m: the acceleration the tire forces give when load transfer is that of a."""
+    tractive_forces(p, model, v, a, 0.0, w)
+    k = power_scale(p, v, kappa, limit_elec, w)
+    total = 0.0
+    fz_total = 0.0
+    for i in range(4):
+        total += w[FX, i] * k
+        fz_total += w[FZ, i]
+    resist = drag_n(p.rho, p.c_d, p.area_m2, v) + p.c_rr * fz_total
+    a_new = (total - resist) / p.mass_kg
+    if v <= 0.0 and a_new < 0.0:
+        a_new = 0.0
+    return a_new, k
+
+
+@njit(cache=True, inline="always")
+def _solve_accel(p, model, v, kappa, v_dc, limit_elec, a_guess, tol, max_iter, w):
+    """Quasi-steady load transfer: solve a = F(a) / m by secant steps on g(a) = F(a)/m - a
+    (plain fixed-point steps where the secant is degenerate). Returns (a, evaluations,
+    converged, k); w holds the forces of the returned a."""
+    motor_caps(p, v, kappa, v_dc, w)
+    a0 = a_guess
+    f0, k = _accel_of(p, model, v, a0, limit_elec, kappa, w)
+    g0 = f0 - a0
+    if abs(g0) <= tol:
+        return f0, 1, True, k
+    a1 = f0
+    for it in range(1, max_iter):
+        f1, k = _accel_of(p, model, v, a1, limit_elec, kappa, w)
+        g1 = f1 - a1
+        if abs(g1) <= tol:
+            return f1, it + 1, True, k
+        if g1 != g0:
+            a2 = a1 - g1 * (a1 - a0) / (g1 - g0)
+        else:
+            a2 = f1
+        a0, g0, a1 = a1, g1, a2
+    f1, k = _accel_of(p, model, v, a1, limit_elec, kappa, w)
+    return f1, max_iter, False, k
+
+
+@njit(cache=True)
+def accel_kernel(p, model, dt, distance_m, tol, max_iter, out):
+    """Integrate from rest to distance_m; fills rows of out, returns (rows, nonconverged)."""
+    n_max = out.shape[0]
+    w = np.zeros((N_WORK_ROWS, 4))
+    v = 0.0
+    x = 0.0
+    a = 0.0
+    a_prev = 0.0
+    soc = p.soc0
+    elec = p.has_acc and (p.ideal[0] + p.ideal[1] < p.driven[0] + p.driven[1])
+    ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc) if p.has_acc else 1e9
+    v_dc = ocv
+    bad = 0
+    for i in range(n_max):
+        limit_elec = math.inf
+        if elec:
+            limit_elec = 0.999 * max_power_w(ocv, p.r_pack) if p.r_pack > 0.0 else math.inf
+            if p.pl_mode == PL_ELEC:
+                limit_elec = min(limit_elec, p.pl_w)
+        guess = 2.0 * a - a_prev if i > 1 else a
+        a_prev = a
+        a, its, ok, k = _solve_accel(p, model, v, 0.0, v_dc, limit_elec, guess, tol, max_iter, w)
+        if not ok:
+            bad += 1
+        for t in range(4):
+            w[FX, t] *= k
+            if k < 1.0 - 1e-12 and w[LIMIT, t] < 3.0:
+                w[LIMIT, t] = LIM_POWER
+        p_dc = motor_states(p, v, 0.0, w) if elec else 0.0
+        fz_total = 0.0
+        p_mech = 0.0
+        p_loss = 0.0
+        for t in range(4):
+            fz_total += w[FZ, t]
+            p_mech += w[FX, t] * v
+            p_loss += w[P_LOSS, t]
+        cur = 0.0
+        if elec:
+            cur = current_for_power_a(ocv, p.r_pack, p_dc)
+            if math.isnan(cur):
+                cur = ocv / (2.0 * p.r_pack)
+        row = out[i]
+        row[0] = i * dt
+        row[1] = x
+        row[2] = v
+        row[3] = a
+        row[4] = drag_n(p.rho, p.c_d, p.area_m2, v)
+        row[5] = downforce_n(p.rho, p.c_df, p.area_m2, v)
+        row[6] = p.c_rr * fz_total
+        row[7] = 1.0 if k < 1.0 - 1e-12 else 0.0
+        row[8] = k
+        row[9] = its
+        row[10] = 0.0
+        for t in range(4):
+            if w[FZ, t] <= 0.0:
+                row[10] += 1.0
+        row[11] = p_mech
+        row[12] = p_dc
+        row[13] = ocv * cur
+        row[14] = cur * cur * p.r_pack
+        row[15] = p_loss
+        row[16] = ocv - cur * p.r_pack if elec else math.nan
+        row[17] = cur
+        row[18] = soc
+        row[19] = ocv if elec else math.nan
+        col = N_SCALAR
+        for b in range(_BLOCK_ROWS.shape[0]):
+            for t in range(4):
+                row[col] = w[_BLOCK_ROWS[b], t]
+                col += 1
+        if x >= distance_m:
+            return i + 1, bad
+        # next state (semi-implicit Euler)
+        if elec:
+            soc -= cur * dt / p.capacity_c
+            ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc)
+            v_dc = ocv - cur * p.r_pack
+        v = v + a * dt
+        x = x + v * dt
+    return n_max, bad
+
+
+@dataclass
+class AccelResult:
+    """Trace of a straight-line run; ``columns`` maps names to arrays (per tire ``_fl`` ...)."""
+
+    columns: dict[str, np.ndarray]
+    dt_s: float
+    distance_m: float
+    model: str
+    finish_time_s: float
+    finish_speed_mps: float
+    nonconverged_steps: int
+    has_electrical: bool
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.columns[key]
+
+
+def column_names() -> list[str]:
+    names = list(SCALAR_COLUMNS)
+    for block, _ in TIRE_BLOCKS:
+        names += [f"{block}_{t}" for t in TIRES]
+    return names
+
+
+def run_accel(vehicle: Vehicle, distance_m: float = 75.0, dt_s: float = 1e-3,
+              model: str = "two_track", max_time_s: float = 30.0, tol_mps2: float = 1e-6,
+              max_iter: int = 100) -> AccelResult:
+    """Run a standing-start straight of ``distance_m`` with the guide's time-domain scheme."""
+    if model not in MODEL_CODES:
+        raise ValueError(f"model = {model!r}: expected one of {sorted(MODEL_CODES)}")
+    if not (dt_s > 0 and math.isfinite(dt_s)):
+        raise ValueError(f"dt_s = {dt_s}: expected a finite step > 0")
+    if not distance_m > 0:
+        raise ValueError(f"distance_m = {distance_m}: expected > 0")
+    p = pack(vehicle.validate())
+    n_max = int(math.ceil(max_time_s / dt_s)) + 2
+    out = np.empty((n_max, N_COLS))
+    rows, bad = accel_kernel(p, MODEL_CODES[model], float(dt_s), float(distance_m),
+                             float(tol_mps2), int(max_iter), out)
+    out = out[:rows]
+    x = out[:, 1]
+    if x[-1] < distance_m:
+        raise SimulationError(
+            f"vehicle {vehicle.name!r} covered only {x[-1]:.2f} m of {distance_m} m in "
+            f"{max_time_s} s (speed {out[-1, 2]:.2f} m/s): check its powertrain and grip")
+    j = rows - 1  # first row at or past the finish
+    frac = (distance_m - x[j - 1]) / (x[j] - x[j - 1]) if j > 0 else 0.0
+    t_fin = out[j - 1, 0] + frac * dt_s if j > 0 else 0.0
+    v_fin = out[j - 1, 2] + frac * (out[j, 2] - out[j - 1, 2]) if j > 0 else 0.0
+    cols = {name: out[:, c].copy() for c, name in enumerate(column_names())}
+    return AccelResult(columns=cols, dt_s=dt_s, distance_m=distance_m, model=model,
+                       finish_time_s=float(t_fin), finish_speed_mps=float(v_fin),
+                       nonconverged_steps=int(bad),
+                       has_electrical=bool(p.has_acc and vehicle.has_motors))
+
+
+__all__ = ["run_accel", "AccelResult", "SimulationError", "column_names", "TIRES", "G_MPS2"]

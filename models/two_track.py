@@ -1,0 +1,49 @@
+"""Step 3 of the guide: the two-track model, lateral load transfer per axle.
+
+Normal loads from ``models.load_transfer.corner_loads`` with a_y; the lateral force each axle must
+carry in a steady turn follows from the yaw-moment balance, F_y,front = m a_y (1 - swd),
+F_y,rear = m a_y swd, and is shared by the axle's two tires in proportion to their lateral
+capacity (equal utilisation). The longitudinal force left is the traction ellipse's.
+"""
+
+from numba import njit
+
+from models.load_transfer import corner_loads
+from models.tire import ellipse_remaining_fx_n, friction_force_n
+
+
+@njit(cache=True, inline="always")
+def two_track_loads(p, downforce_n, ax_mps2, ay_mps2, out_fz):
+    """Fill out_fz[4] [N]; return lifted-wheel count."""
+    return corner_loads(p.mass_kg, p.cg_height_m, p.wheelbase_m, p.track_f_m, p.track_r_m, p.swd,
+                        p.lltd_front, downforce_n, p.cp, ax_mps2, ay_mps2, out_fz)
+
+
+@njit(cache=True, inline="always")
+def longitudinal_capacity(p, fz, ay_mps2, out_fx_cap, out_fy):
+    """Longitudinal grip [N] left per tire while carrying the turn's lateral force.
+
+    Returns the lateral utilisation of the most utilised axle (> 1: the turn cannot be held).
+    """
+    worst = 0.0
+    for k in range(4):  # mu(Fz) F_z for both directions share the load-sensitivity factor
+        out_fx_cap[k] = friction_force_n(1.0, fz[k], p.ref_load_n, p.load_sens)
+    if ay_mps2 == 0.0:
+        for k in range(4):
+            out_fy[k] = 0.0
+            out_fx_cap[k] *= p.mu_long
+        return 0.0
+    for axle in range(2):
+        share = (1.0 - p.swd) if axle == 0 else p.swd
+        fy_req = abs(p.mass_kg * ay_mps2 * share)
+        i, j = 2 * axle, 2 * axle + 1
+        cap = p.mu_lat * (out_fx_cap[i] + out_fx_cap[j])
+        util = fy_req / cap if cap > 0.0 else (0.0 if fy_req == 0.0 else 1e9)
+        worst = max(worst, util)
+        for k in (i, j):
+            fymax = p.mu_lat * out_fx_cap[k]
+            fy = fymax * min(util, 1.0)
+            out_fy[k] = fy
+            fxmax = p.mu_long * out_fx_cap[k]
+            out_fx_cap[k] = ellipse_remaining_fx_n(fxmax, fy, fymax) if util < 1.0 else 0.0
+    return worst

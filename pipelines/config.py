@@ -1,0 +1,26 @@
+"""Composing the project's Hydra configs from Python (tests, notebooks, stages)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig
+
+from models.params import Vehicle, vehicle_from_config
+
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+
+
+def compose_config(config_name: str = "sim", overrides: Sequence[str] = ()) -> DictConfig:
+    """Compose ``conf/<config_name>.yaml`` with Hydra overrides, outside a Hydra app."""
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name=config_name, overrides=list(overrides))
+
+
+def load_vehicle(name: str = "wr217e", overrides: Sequence[str] = ()) -> Vehicle:
+    """Validated vehicle ``conf/vehicle/<name>.yaml``; overrides relative to the vehicle,
+    e.g. ``["mass_kg=300", "rear.gear_ratio=4"]``."""
+    cfg = compose_config("sim", [f"vehicle={name}"] + [f"vehicle.{o}" for o in overrides])
+    return vehicle_from_config(cfg.vehicle)

@@ -1,0 +1,67 @@
+"""`lapcal-sim`: run one event for one vehicle and write summary.json, trace.parquet and plots.
+
+    lapcal-sim event=accel vehicle=wr217e vehicle.mass_kg=300 hydra.run.dir=out/accel
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+from pathlib import Path
+
+import hydra
+import pandas as pd
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from models.events import accel_summary
+from pipelines.config import CONF_DIR
+from models.params import VehicleConfigError, vehicle_from_config, vehicle_to_dict
+from models.solvers.accel import SimulationError, run_accel
+
+log = logging.getLogger("lapcal.sim")
+
+
+def run_event(cfg: DictConfig, out_dir: Path) -> dict:
+    """Library entry of the stage: validated vehicle -> solver -> outputs in out_dir."""
+    vehicle = vehicle_from_config(cfg.vehicle)
+    event = cfg.event
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if event.name != "accel":
+        raise ValueError(f"event.name = {event.name!r}: expected one of ['accel']")
+    res = run_accel(vehicle, distance_m=event.distance_m, dt_s=event.dt_s, model=cfg.model,
+                    max_time_s=event.max_time_s, tol_mps2=event.tol_mps2,
+                    max_iter=event.max_iter)
+    summary = accel_summary(res, vehicle)
+    if res.nonconverged_steps:
+        log.warning("load transfer did not converge on %d steps", res.nonconverged_steps)
+    pd.DataFrame(res.columns).to_parquet(out_dir / "trace.parquet", index=False)
+    summary["vehicle_params"] = vehicle_to_dict(vehicle)
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    if cfg.get("plots", True):
+        from reports.accel_plots import write_accel_plots
+        write_accel_plots(res, vehicle, out_dir)
+    return summary
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="sim", version_base="1.3")
+def _app(cfg: DictConfig) -> None:
+    out_dir = Path(HydraConfig.get().runtime.output_dir)
+    try:
+        summary = run_event(cfg, out_dir)
+    except (VehicleConfigError, SimulationError, ValueError) as exc:
+        print(f"lapcal-sim: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    keys = ("time_s", "final_speed_mps", "initial_accel_g", "power_limit_onset_s",
+            "peak_mech_power_kw", "peak_elec_power_kw")
+    print(json.dumps({k: summary[k] for k in keys}))
+    print(f"outputs: {out_dir}")
+
+
+def main() -> None:
+    _app()
+
+
+if __name__ == "__main__":
+    main()
