@@ -67,6 +67,9 @@ class TrackVehicle:
     """Constants the track fits need (SI). ``gear_ratio`` and ``kt_nm_per_a`` map axle → value.
 
     Road load: F = m·a + ½·ρ·CdA·v² + Crr·(m·g + ½·ρ·ClA·v²) + m·g·sin(grade).
+    The ``*_std`` fields are the 1σ uncertainties of those constants; the track fits propagate
+    them. ``accel_delay_s`` is the known delay of the accelerometer channel (filter group delay),
+    removed before fitting.
     """
 
     mass_kg: float
@@ -79,6 +82,10 @@ class TrackVehicle:
     g_mps2: float = 9.81
     grade_rad: float = 0.0
     driven_axles: tuple[str, ...] = ("front", "rear")
+    mass_std_kg: float = 0.0
+    cd_a_std_m2: float = 0.0
+    crr_std: float = 0.0
+    accel_delay_s: float = 0.0
     extra: Mapping[str, Any] = field(default_factory=dict)
 
 

@@ -156,11 +156,12 @@ class CarTruth:
 
 
 def track_log(car: CarTruth, *, seed: int, duration_s: float = 300.0, rate_hz: float = 50.0,
-              slip: bool = False, regen_request: bool = True, accel_noise: float = 0.05,
-              constant_current_a: float | None = None) -> pd.DataFrame:
+              slip: bool = False, mu_slip: float = 0.5, regen_request: bool = True, accel_noise: float = 0.05,
+              constant_current_a: float | None = None, accel_lag: bool = True,
+              accel_tau_s: float = 0.02) -> pd.DataFrame:
     """Random throttle / brake segments (an endurance-like stint) on a flat track.
 
-    ``slip``: traction is limited to ``mu_slip · m · g`` per axle share and the wheels spin up
+    ``slip``: traction is limited to ``mu_slip · m · g`` (static axle share, e.g. a wet track) and the wheels spin up
     (motor speed above the road speed). ``constant_current_a``: the pack current is held constant
     (a run with no current variation).
     """
@@ -208,7 +209,7 @@ def track_log(car: CarTruth, *, seed: int, duration_s: float = 300.0, rate_hz: f
             f_c = m.transmission_efficiency * (m.kt_nm_per_a * i - m.friction_nm) * \
                 m.gear_ratio / car.wheel_radius_m if i > 1 else 0.0
             share = 0.45 if c in ("fl", "fr") else 0.55
-            f_max = 0.5 * share * car.mu * 0.55 * car.mass_kg * g
+            f_max = 0.5 * share * mu_slip * car.mass_kg * g
             if slip and f_c > f_max:
                 f_c = f_max
                 slipping = True
@@ -248,14 +249,14 @@ def track_log(car: CarTruth, *, seed: int, duration_s: float = 300.0, rate_hz: f
         soc -= i_b * dt / (3600.0 * car.pack.capacity_ah)
         v = max(v + a * dt, 3.0)
     df = pd.DataFrame(cols)
-    # sensors: accel with 0.05 s lag and noise, speed noise, BMS soc noise + 0.1 % quantisation
+    # sensors: accel with a first-order lag (IMU filter) and noise, speed noise, BMS soc noise + 0.1 % quantisation
     acc = df.pop("accel_true").to_numpy()
     lag = np.empty_like(acc)
     s = acc[0]
     for k in range(n):
-        s += (dt / 0.05) * (acc[k] - s)
+        s += (dt / accel_tau_s) * (acc[k] - s)
         lag[k] = s
-    df["accel_long_mps2"] = lag + rng.normal(0, accel_noise, n)
+    df["accel_long_mps2"] = (lag if accel_lag else acc) + rng.normal(0, accel_noise, n)
     df["speed_mps"] += rng.normal(0, 0.05, n)
     df["pack_voltage_v"] += rng.normal(0, 0.4, n)
     df["pack_current_a"] += rng.normal(0, 0.3, n)

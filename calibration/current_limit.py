@@ -1,0 +1,249 @@
+"""Phase-current limit of a motor controller [A RMS]: peak, continuous and pulse curve.
+
+Evidence of limiting, per sample (``limited``):
+
+* commanded > delivered: ``I_req = torque_cmd_nm / kt_design`` and
+  ``I_req − I > max(margin_a, rel_margin · I_req)`` with ``I > min_current_a``; or, with no torque
+  command,
+* plateau: ``I`` within ``margin_a`` of the top plateau (``torque_constant.plateau_level``).
+
+Limited samples form *episodes* (contiguous runs); the first ``settle_s`` of an episode (the
+current still rising) is dropped and episodes shorter than ``min_episode_s`` after that are
+ignored. The level of an episode is the median current over its first ``peak_window_s``.
+
+* Peak limit: the mean level of the episodes within ``max(margin_a, 2 %)`` of the highest level;
+  std error the std of those levels / sqrt(k) (k ≥ 2), or for one episode its sample std /
+  sqrt(n_eff) (AR(1) effective sample count). Plateau evidence needs ≥ 2 episodes.
+* Continuous limit: the median current of the ``continuous_s`` window, lying inside one limited
+  episode, whose minimum (of the 0.1 s moving average) is highest; std error sample std /
+  sqrt(n_eff). Not observed when no limited episode lasts ``continuous_s``.
+* Pulse curve: for each pulse time t, the highest current sustained for at least t (maximum over
+  windows of length t of the minimum of the 0.1 s moving average): ``current_a`` over windows
+  inside limited episodes (a measured capability), ``lower_bound_a`` over all windows (the
+  controller can do at least this).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from calibration.results import FitResult, FitStatus, not_observed, t_interval
+from calibration.robust_regression import lag1_autocorrelation
+from calibration.runs import as_frames, column, require
+from calibration.torque_constant import plateau_level
+
+UNIT = "A"
+DEFAULT_PULSE_TIMES_S = (0.1, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 60.0, 300.0)
+
+
+@dataclass(frozen=True)
+class PulseCurve:
+    """Max current sustained for at least ``pulse_time_s`` [A]; NaN where logs are too short."""
+
+    pulse_time_s: np.ndarray
+    current_a: np.ndarray  # inside limited episodes: measured capability
+    lower_bound_a: np.ndarray  # any window: capability is at least this
+
+    def to_record(self) -> dict[str, list]:
+        f = lambda a: [None if not np.isfinite(v) else float(v) for v in a]  # noqa: E731
+        return {"pulse_time_s": f(self.pulse_time_s), "current_a": f(self.current_a),
+                "lower_bound_a": f(self.lower_bound_a)}
+
+
+@dataclass(frozen=True)
+class CurrentLimitFit:
+    peak: FitResult
+    continuous: FitResult
+    pulse: PulseCurve
+    episodes: pd.DataFrame = field(repr=False)
+
+    def plot(self, ax=None):
+        """Pulse performance vs pulse time, with the peak and continuous estimates."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6, 4))
+        p = self.pulse
+        ax.semilogx(p.pulse_time_s, p.lower_bound_a, "o--", color="0.5",
+                    label="sustained (lower bound)")
+        ax.semilogx(p.pulse_time_s, p.current_a, "o-", color="C0", label="sustained while limited")
+        for r, c in ((self.peak, "C3"), (self.continuous, "C2")):
+            if r.ok:
+                ax.axhline(r.value, color=c, lw=1, label=f"{r.name} {r.value:.1f} A")
+        ax.set_xlabel("pulse time [s]")
+        ax.set_ylabel("phase current [A RMS]")
+        ax.set_title(f"pulse performance: peak [{self.peak.status}], "
+                     f"continuous [{self.continuous.status}]", fontsize=9)
+        ax.legend(fontsize=7)
+        return ax
+
+
+def _episodes(limited: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) index pairs of contiguous True runs."""
+    d = np.diff(np.concatenate([[0], limited.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
+
+
+def _n_eff(x: np.ndarray) -> float:
+    rho = float(np.clip(lag1_autocorrelation(x), 0.0, 0.99))
+    return max(1.0, x.size * (1 - rho) / (1 + rho))
+
+
+def _window_samples(t_s: np.ndarray, seconds: float) -> int:
+    dt = float(np.median(np.diff(t_s))) if t_s.size > 1 else 1.0
+    return max(1, int(round(seconds / dt)))
+
+
+def fit_current_limit(runs: Any, *, kt_design_nm_per_a: float | None = None,
+                      margin_a: float = 5.0, rel_margin: float = 0.02, min_current_a: float = 20.0,
+                      settle_s: float = 0.15, min_episode_s: float = 0.2,
+                      peak_window_s: float = 0.5, continuous_s: float = 10.0,
+                      pulse_times_s=DEFAULT_PULSE_TIMES_S, smooth_s: float = 0.1,
+                      ci_level: float = 0.95, name: str = "motor.phase_current_limit_a"
+                      ) -> CurrentLimitFit:
+    """Peak and continuous controller limits [A RMS] and the pulse curve from dyno and track runs.
+
+    ``runs``: DataFrames with ``time_s``, ``phase_current_a`` and optionally ``torque_cmd_nm``
+    (track corners via ``calibration.runs.corner_view``), all from one controller (type).
+    """
+    frames = as_frames(runs)
+    rows = sum(len(f) for f in frames)
+    cont_name = name.replace("phase_current_limit_a", "continuous_current_a") \
+        if "phase_current_limit_a" in name else name + ".continuous"
+    ep_rows: list[dict[str, Any]] = []
+    masks, xs, ys = [], [], []
+    offset = 0
+    best_cont: tuple[float, np.ndarray, int, int] | None = None
+    pulse_lim = np.full(len(pulse_times_s), np.nan)
+    pulse_any = np.full(len(pulse_times_s), np.nan)
+    evidence = set()
+    for fi, df in enumerate(frames):
+        n = len(df)
+        if require(df, ["time_s", "phase_current_a"]):
+            masks.append(np.zeros(n, bool)); xs.append(np.full(n, np.nan))
+            ys.append(np.full(n, np.nan)); offset += n
+            continue
+        t = column(df, "time_s")
+        i = np.nan_to_num(column(df, "phase_current_a"), nan=0.0)
+        has_cmd = (kt_design_nm_per_a is not None and "torque_cmd_nm" in df.columns
+                   and df["torque_cmd_nm"].notna().any())
+        if has_cmd:
+            i_req = np.clip(np.nan_to_num(column(df, "torque_cmd_nm")), 0, None) / kt_design_nm_per_a
+            limited = ((i_req - i) > np.maximum(margin_a, rel_margin * i_req)) & (i > min_current_a)
+            evidence.add("commanded > delivered")
+        else:
+            lvl = plateau_level(t, i, margin_a=margin_a)
+            limited = (np.abs(i - lvl) <= margin_a) & (i > min_current_a) if lvl else \
+                np.zeros(n, bool)
+            evidence.add("plateau")
+        settle = _window_samples(t, settle_s)
+        used = np.zeros(n, bool)
+        clean = np.zeros(n, bool)  # limited, after settling
+        for a, b in _episodes(limited):
+            a2 = a + settle if has_cmd else a
+            if a2 >= b or t[b - 1] - t[a2] < min_episode_s:
+                continue
+            clean[a2:b] = True
+            stop = min(b, a2 + _window_samples(t, peak_window_s))
+            seg = i[a2:stop]
+            used[a2:stop] = True
+            ep_rows.append({"frame": fi, "start_s": float(t[a2]),
+                            "duration_s": float(t[b - 1] - t[a2]), "level_a": float(np.median(seg)),
+                            "std_a": float(np.std(seg, ddof=1)) if seg.size > 1 else 0.0,
+                            "n_eff": _n_eff(seg), "n": int(seg.size)})
+        # pulse curve and continuous window
+        smooth = pd.Series(i).rolling(_window_samples(t, smooth_s), center=True,
+                                      min_periods=1).mean().to_numpy()
+        for j, tp in enumerate(pulse_times_s):
+            k = _window_samples(t, tp)
+            if k > n:
+                continue
+            rmin = pd.Series(smooth).rolling(k).min().to_numpy()
+            inside = pd.Series(clean.astype(float)).rolling(k).min().to_numpy() == 1.0
+            pulse_any[j] = np.nanmax([pulse_any[j], np.nanmax(rmin)])
+            if inside.any():
+                pulse_lim[j] = np.nanmax([pulse_lim[j], np.nanmax(rmin[inside])])
+        k = _window_samples(t, continuous_s)
+        if k <= n:
+            rmin = pd.Series(smooth).rolling(k).min().to_numpy()
+            inside = pd.Series(clean.astype(float)).rolling(k).min().to_numpy() == 1.0
+            if inside.any():
+                cand = np.where(inside, rmin, -np.inf)
+                end = int(np.argmax(cand))
+                if best_cont is None or cand[end] > best_cont[0]:
+                    best_cont = (float(cand[end]), i[end - k + 1:end + 1], offset + end - k + 1,
+                                 offset + end + 1)
+        masks.append(used); xs.append(t); ys.append(i)
+        offset += n
+    mask = np.concatenate(masks) if masks else np.zeros(0, bool)
+    x = np.concatenate(xs) if xs else np.zeros(0)
+    y = np.concatenate(ys) if ys else np.zeros(0)
+    episodes = pd.DataFrame(ep_rows, columns=["frame", "start_s", "duration_s", "level_a",
+                                              "std_a", "n_eff", "n"])
+    pulse = PulseCurve(np.asarray(pulse_times_s, float), pulse_lim, pulse_any)
+    rules = {"evidence": sorted(evidence), "margin_a": margin_a, "rel_margin": rel_margin,
+             "min_current_a": min_current_a, "settle_s": settle_s, "min_episode_s": min_episode_s,
+             "peak_window_s": peak_window_s, "continuous_s": continuous_s,
+             "kt_design_nm_per_a": kt_design_nm_per_a}
+    max_seen = float(np.nanmax(y)) if y.size and np.isfinite(y).any() else math.nan
+    common = dict(x=x, y=y, xlabel="time [s] (runs concatenated)", ylabel="phase current [A RMS]",
+                  ci_level=ci_level)
+    diag = {"rules": rules, "episodes": episodes, "pulse": pulse, "max_current_a": max_seen}
+
+    # ---- peak
+    if episodes.empty:
+        peak = not_observed(name, UNIT, f"the controller was never seen limiting (no episode of "
+                            f"{'commanded > delivered' if 'commanded > delivered' in evidence else 'plateau'}"
+                            f" ≥ {min_episode_s} s); the limit is at least the max current seen, "
+                            f"{max_seen:.1f} A", n_rows=rows, diagnostics=diag, **common)
+    else:
+        top = float(episodes["level_a"].max())
+        tol = max(margin_a, 0.02 * top)
+        grp = episodes[episodes["level_a"] >= top - tol]
+        k = len(grp)
+        value = float(grp["level_a"].mean())
+        within = float(np.sqrt(np.sum((grp["std_a"] / np.sqrt(grp["n_eff"])) ** 2)) / k)
+        se = max(float(grp["level_a"].std(ddof=1)) / math.sqrt(k), within) if k >= 2 else within
+        dof = k - 1 if k >= 2 else int(grp["n_eff"].iloc[0]) - 1
+        status, reason = FitStatus.OK, ""
+        if evidence == {"plateau"} and k < 2:
+            status = FitStatus.NOT_IDENTIFIABLE
+            reason = (f"one plateau at {value:.1f} A and no torque command: could be an operating "
+                      f"point, not the limit (need ≥ 2 separate plateau episodes)")
+        resid = y[mask] - value
+        peak = FitResult(name=name, value=value, unit=UNIT, status=status, reason=reason,
+                         std_error=se, ci=t_interval(value, se, dof, ci_level),
+                         residual_rms=float(np.sqrt(np.mean(resid**2))) if resid.size else math.nan,
+                         n_samples=int(mask.sum()), mask=mask, residuals=resid,
+                         method="mean of top episode levels; std error between episodes "
+                                "(or within, AR(1) n_eff); Student-t CI",
+                         diagnostics={**diag, "episodes_in_peak_group": k},
+                         y_model=np.full(x.size, value), **common)
+    # ---- continuous
+    if best_cont is None:
+        lb = pulse_any[np.argmin(np.abs(np.asarray(pulse_times_s) - continuous_s))] \
+            if len(pulse_times_s) else math.nan
+        cont = not_observed(cont_name, UNIT, f"no limited episode lasts {continuous_s} s; the "
+                            f"controller sustained at least {lb:.1f} A for "
+                            f"{continuous_s} s (lower bound, not a limit)",
+                            n_rows=rows, diagnostics=diag, **common)
+    else:
+        _, seg, a, b = best_cont
+        cmask = np.zeros(rows, bool)
+        cmask[a:b] = True
+        value = float(np.median(seg))
+        se = float(np.std(seg, ddof=1) / math.sqrt(_n_eff(seg)))
+        resid = seg - value
+        cont = FitResult(name=cont_name, value=value, unit=UNIT, status=FitStatus.OK,
+                         std_error=se, ci=t_interval(value, se, seg.size - 1, ci_level),
+                         residual_rms=float(np.sqrt(np.mean(resid**2))), n_samples=int(seg.size),
+                         mask=cmask, residuals=resid,
+                         method=f"median of the best {continuous_s} s limited window; std error "
+                                f"sample std / sqrt(AR(1) n_eff); Student-t CI",
+                         diagnostics=diag, y_model=np.full(x.size, value), **common)
+    return CurrentLimitFit(peak=peak, continuous=cont, pulse=pulse, episodes=episodes)
