@@ -339,7 +339,11 @@ class Track:
         return float(np.hypot(x[-1] - x[0], y[-1] - y[0]))
 
     def straights_m(self, curvature_tol_1pm: float = 1e-3) -> np.ndarray:
-        """Lengths [m] of the runs with |κ| ≤ tol (radius ≥ 1 km by default), wrapping on closed laps."""
+        """Lengths [m] of the runs with |κ| ≤ tol (radius ≥ 1 km by default), wrapping on closed laps.
+
+        A run of m grid points counts m·ds (the grid cells it covers; half cells at an open track's
+        ends), so a straight between two arcs is measured to within one cell.
+        """
         flat = np.abs(self.curvature_1pm) <= curvature_tol_1pm
         if flat.all():
             return np.array([self.length_m])
@@ -347,7 +351,10 @@ class Track:
             flat = np.roll(flat, -int(np.argmin(flat)))
         edges = np.diff(np.concatenate(([0], flat.astype(np.int8), [0])))
         starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-        return (ends - starts) * self.ds_m if self.closed else np.maximum(ends - starts - 1, 0) * self.ds_m
+        length = (ends - starts).astype(float)  # each grid point stands for a cell of length ds …
+        if not self.closed:  # … except the two end points of an open track (half cells)
+            length -= 0.5 * (starts == 0) + 0.5 * (ends == self.n)
+        return length * self.ds_m
 
     def summary(self) -> dict:
         """Length, tightest radius, longest straight, total turn, climb: a dict of floats."""

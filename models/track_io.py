@@ -21,6 +21,7 @@ and the data file.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -137,9 +138,7 @@ def read_track_file(path, *, closed: bool, fmt: str | None = None, ds_m: float =
                                rows=lineno, row_label="line", column=kc, meta=meta)
     else:
         raise TrackError(f"{path}: unknown format {fmt!r}; expected one of {', '.join(FORMATS[:2])}")
-    if src != where_src:
-        object.__setattr__(tr, "source", src)
-    return tr
+    return tr if src == where_src else replace(tr, source=src)
 
 
 def _read_sidecar(path: Path) -> dict:
@@ -180,8 +179,7 @@ def load_sidecar(path, ds_m: float | None = None, **options):
         tr = _t.from_elements(meta["elements"], closed=meta["closed"], ds_m=ds, name=meta["name"],
                               smooth_window_m=smooth, source=str(path), licence=meta["licence"],
                               meta=info)
-        object.__setattr__(tr, "source", meta["source"])
-        return tr
+        return replace(tr, source=meta["source"])
     if "file" not in meta:
         raise TrackError(f"{path}: format {meta['format']} needs 'file'")
     return read_track_file(path.parent / meta["file"], closed=meta["closed"], fmt=meta["format"],
