@@ -1,0 +1,348 @@
+"""Pack internal resistance R [Ω] from track (or bench) logs, two ways, and their agreement.
+
+1. Least squares (``fit_pack_resistance_ls``), cvxpy, Huber loss::
+
+       V_k = OCV(SOC_k) − I_k · R          (I > 0 discharging)
+
+   OCV is piecewise linear on SOC knots spanning the observed SOC (spacing ≥ ``knot_spacing``,
+   at most ``max_knots``), its knot values fitted jointly with R under OCV non-decreasing in SOC
+   (``o_{j+1} ≥ o_j``) and ``0 ≤ R ≤ r_max_ohm``. Uncertainty: Huber M-estimator covariance of
+   the linearised problem (constraints ignored: conservative) with AR(1) inflation.
+
+2. Kalman filter (``track_pack_resistance_kf``), filterpy ``ExtendedKalmanFilter`` on
+   x = [SOC, R], per run, on block means at ``rate_hz``::
+
+       SOC_{k+1} = SOC_k − I_k · Δt / (3600 · Q_Ah),   R_{k+1} = R_k + w_R   (random walk)
+       z_k = [V_k, SOC_bms,k] = [OCV(SOC_k) − I_k · R_k, SOC_k] + v_k
+
+   OCV from the least-squares fit (or given), measurement std of V the RMS of the block-averaged
+   least-squares residuals (so correlated model error is counted), of SOC_bms ``soc_meas_std``.
+   Blocks whose voltage innovation exceeds ``gate_sigma`` · sqrt(S) are not used (outliers).
+   The estimate is the end-of-run posterior of R, runs combined by inverse variance; std error
+   sqrt(P_RR).
+
+Excitation check: std(I) < ``min_current_std_a`` is ``not_observed`` (I·R and OCV are
+indistinguishable at constant current). R on a bound, |corr(R, OCV knot)| > ``max_correlation``
+or residual structure against current are ``not_identifiable``. The agreement of the two is
+``results.compare`` (they share the data, so it is a consistency check, not an independent test).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from filterpy.kalman import ExtendedKalmanFilter
+
+from calibration.identifiability import max_abs_correlation, residual_structure
+from calibration.results import Agreement, FitResult, FitStatus, compare, not_observed, t_interval
+from calibration.robust_regression import huber_regression
+from calibration.runs import as_frames, column, require
+
+UNIT = "ohm"
+_COLS = ["time_s", "pack_voltage_v", "pack_current_a", "soc"]
+
+
+@dataclass(frozen=True)
+class OcvCurve:
+    """Piecewise-linear open-circuit voltage [V] on SOC knots (0..1), non-decreasing."""
+
+    soc_knots: np.ndarray
+    ocv_v: np.ndarray
+
+    def __call__(self, soc: np.ndarray | float) -> np.ndarray:
+        return np.interp(soc, self.soc_knots, self.ocv_v)
+
+    def slope_v(self, soc: float) -> float:
+        """dOCV/dSOC [V per unit SOC] of the segment holding ``soc`` (end segments extended)."""
+        k = int(np.clip(np.searchsorted(self.soc_knots, soc) - 1, 0, self.soc_knots.size - 2))
+        ds = self.soc_knots[k + 1] - self.soc_knots[k]
+        return float((self.ocv_v[k + 1] - self.ocv_v[k]) / ds) if ds > 0 else 0.0
+
+
+def hat_basis(soc: np.ndarray, knots: np.ndarray) -> np.ndarray:
+    """n × K matrix of linear-interpolation weights: OCV(soc) = B @ ocv_knots."""
+    K = knots.size
+    j = np.clip(np.searchsorted(knots, soc, side="right") - 1, 0, K - 2)
+    w = np.clip((soc - knots[j]) / (knots[j + 1] - knots[j]), 0.0, 1.0)
+    B = np.zeros((soc.size, K))
+    rows = np.arange(soc.size)
+    B[rows, j] = 1.0 - w
+    B[rows, j + 1] = w
+    return B
+
+
+@dataclass(frozen=True)
+class PackResistanceFit:
+    ls: FitResult
+    kalman: FitResult
+    ocv: OcvCurve | None
+    agreement: Agreement
+    kalman_trace: pd.DataFrame = field(repr=False, default_factory=pd.DataFrame)
+
+    def plot(self, ax=None):
+        """R(t) from the Kalman filter (±2σ) against the least-squares R and its CI."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6, 4))
+        tr = self.kalman_trace
+        if not tr.empty:
+            ax.plot(tr["t_s"], tr["r_ohm"], color="C0", lw=1, label="EKF R")
+            ax.fill_between(tr["t_s"], tr["r_ohm"] - 2 * tr["r_std_ohm"],
+                            tr["r_ohm"] + 2 * tr["r_std_ohm"], color="C0", alpha=0.2)
+        if self.ls.ok or np.isfinite(self.ls.value):
+            ax.axhline(self.ls.value, color="C3", label=f"LS R {self.ls.value:.4f} Ω")
+            ax.axhspan(*self.ls.ci, color="C3", alpha=0.15)
+        ax.set_xlabel("time [s] (runs concatenated)")
+        ax.set_ylabel("pack resistance [Ω]")
+        ax.set_title(f"pack R: LS [{self.ls.status}], EKF [{self.kalman.status}], "
+                     f"agree={self.agreement.agree}", fontsize=9)
+        ax.legend(fontsize=7)
+        return ax
+
+
+def fit_pack_resistance_ls(runs: Any, *, knot_spacing: float = 0.05, max_knots: int = 12,
+                           min_current_std_a: float = 5.0, min_samples: int = 100,
+                           max_samples: int = 20000, r_max_ohm: float = 10.0,
+                           max_correlation: float = 0.99, ci_level: float = 0.95,
+                           name: str = "accumulator.pack_resistance_ohm") -> FitResult:
+    """Joint cvxpy fit of R [Ω] and a monotone piecewise-linear OCV(SOC) (module docstring)."""
+    frames = as_frames(runs)
+    n_rows = sum(len(f) for f in frames)
+    missing = sorted({m for f in frames for m in require(f, _COLS)})
+    if missing:
+        return not_observed(name, UNIT, f"logs lack {missing}", n_rows=n_rows)
+    v = np.concatenate([column(f, "pack_voltage_v") for f in frames])
+    i = np.concatenate([column(f, "pack_current_a") for f in frames])
+    s = np.concatenate([column(f, "soc") for f in frames])
+    ok = np.isfinite(v) & np.isfinite(i) & np.isfinite(s)
+    idx = np.flatnonzero(ok)
+    stride = max(1, math.ceil(idx.size / max_samples))
+    idx = idx[::stride]
+    mask = np.zeros(n_rows, bool)
+    mask[idx] = True
+    common = dict(x=i, y=v, xlabel="pack current [A] (discharge > 0)",
+                  ylabel="pack voltage [V]", ci_level=ci_level)
+    diag: dict[str, Any] = {"stride": stride, "rules": {
+        "knot_spacing": knot_spacing, "max_knots": max_knots,
+        "min_current_std_a": min_current_std_a, "r_max_ohm": r_max_ohm}}
+    if idx.size < min_samples:
+        return not_observed(name, UNIT, f"only {idx.size} finite samples (need {min_samples})",
+                            n_rows=n_rows, diagnostics=diag, **common)
+    i_std = float(np.std(i[idx]))
+    diag["current_std_a"] = i_std
+    if i_std < min_current_std_a:
+        return not_observed(name, UNIT, f"no current variation: std(I) = {i_std:.2f} A < "
+                            f"{min_current_std_a} A, so I·R cannot be told from OCV",
+                            n_rows=n_rows, diagnostics=diag, **common)
+    lo, hi = float(s[idx].min()), float(s[idx].max())
+    n_int = int(np.clip(math.ceil((hi - lo) / knot_spacing), 1, max_knots - 1))
+    if hi - lo < 1e-6:
+        lo, hi = lo - 0.005, hi + 0.005
+    knots = np.linspace(lo, hi, n_int + 1)
+    B = hat_basis(s[idx], knots)
+    K = knots.size
+    X = np.column_stack([B, -i[idx]])
+    A = np.zeros((K - 1, K + 1))
+    A[np.arange(K - 1), np.arange(K - 1)] = -1.0
+    A[np.arange(K - 1), np.arange(1, K)] = 1.0
+    lower = np.r_[np.full(K, -np.inf), 0.0]
+    upper = np.r_[np.full(K, np.inf), r_max_ohm]
+    fit = huber_regression(X, v[idx], lower=lower, upper=upper, A_ge=A, b_ge=np.zeros(K - 1))
+    r = float(fit.beta[-1])
+    se = float(fit.std_errors[-1])
+    ocv = OcvCurve(knots, fit.beta[:K].copy())
+    y_model = ocv(s) - i * r
+    corr, j = max_abs_correlation(fit.correlation, K)
+    diag.update({"ocv": ocv, "corr_r_ocv": corr, "solver": fit.solver, "ar1": fit.ar1,
+                 "huber_scale_v": fit.scale})
+    problems = []
+    if fit.at_lower[-1] or fit.at_upper[-1]:
+        problems.append(f"R on its bound [0, {r_max_ohm}] Ω")
+    if corr > max_correlation:
+        problems.append(f"R correlated with the OCV knot at SOC {knots[min(j, K - 1)]:.3f}: "
+                        f"|ρ| = {corr:.3f} > {max_correlation}")
+    sc = residual_structure(fit.residuals, i[idx], y_model[idx], rel_tol=0.003)
+    diag["structure"] = sc
+    if sc.flagged:
+        problems.append(sc.describe("V"))
+    return FitResult(name=name, value=r, unit=UNIT,
+                     status=FitStatus.NOT_IDENTIFIABLE if problems else FitStatus.OK,
+                     reason="; ".join(problems), std_error=se,
+                     ci=t_interval(r, se, fit.dof, ci_level),
+                     residual_rms=float(np.sqrt(np.mean(fit.residuals**2))), n_samples=idx.size,
+                     mask=mask, residuals=fit.residuals,
+                     method="cvxpy Huber fit with monotone OCV; M-estimator covariance of the "
+                            "linearised problem, AR(1) inflation; Student-t CI",
+                     diagnostics=diag, y_model=y_model, **common)
+
+
+def _blocks(df: pd.DataFrame, rate_hz: float) -> pd.DataFrame:
+    t = column(df, "time_s")
+    b = np.floor((t - t[0]) * rate_hz).astype(int)
+    d = pd.DataFrame({"b": b, "t": t, "v": column(df, "pack_voltage_v"),
+                      "i": column(df, "pack_current_a"), "soc": column(df, "soc")}).dropna()
+    g = d.groupby("b")
+    out = g.agg(t=("t", "mean"), v=("v", "mean"), i=("i", "mean"), soc=("soc", "mean"),
+                t_end=("t", "max"), t_start=("t", "min"), n=("t", "size"))
+    return out.reset_index(drop=True)
+
+
+def estimate_capacity_ah(runs: Any, *, min_delta_soc: float = 0.03) -> tuple[float, str]:
+    """Q [Ah] = ∫I dt / (3600 · ΔSOC_bms) over the runs, or nan with why."""
+    charge_c, dsoc = 0.0, 0.0
+    for df in as_frames(runs):
+        t, i, s = column(df, "time_s"), column(df, "pack_current_a"), column(df, "soc")
+        ok = np.isfinite(t) & np.isfinite(i) & np.isfinite(s)
+        if ok.sum() < 2:
+            continue
+        charge_c += float(np.trapezoid(i[ok], t[ok]))
+        dsoc += float(s[ok][0] - s[ok][-1])
+    if dsoc < min_delta_soc:
+        return math.nan, f"SOC fell by only {dsoc:.3f} (< {min_delta_soc}): capacity unknown"
+    return charge_c / 3600.0 / dsoc, (f"estimated from coulomb count / BMS ΔSOC = "
+                                      f"{charge_c / 3600:.2f} Ah / {dsoc:.3f}")
+
+
+def track_pack_resistance_kf(runs: Any, *, ocv: OcvCurve, capacity_ah: float,
+                             r_init_ohm: float, r_init_std_ohm: float | None = None,
+                             meas_std_v: float = 1.0, soc_meas_std: float | None = 0.01,
+                             q_soc_per_s: float = 1e-5, q_r_ohm_per_sqrt_s: float = 1e-5,
+                             rate_hz: float = 5.0, gate_sigma: float = 5.0,
+                             ci_level: float = 0.95,
+                             name: str = "accumulator.pack_resistance_ohm.ekf"
+                             ) -> tuple[FitResult, pd.DataFrame]:
+    """EKF on [SOC, R] through each run (module docstring); returns the result and the trace."""
+    frames = as_frames(runs)
+    n_rows = sum(len(f) for f in frames)
+    r_init_std_ohm = r_init_std_ohm if r_init_std_ohm is not None else max(r_init_ohm, 0.05)
+    rows, innov, ests = [], [], []
+    gated = 0
+    mask = np.zeros(n_rows, bool)
+    off = 0
+    t_off = 0.0
+    for df in frames:
+        n = len(df)
+        if require(df, _COLS) or n < 10:
+            off += n
+            continue
+        mask[off:off + n] = np.isfinite(df[_COLS].to_numpy(float)).all(axis=1)
+        off += n
+        blk = _blocks(df, rate_hz)
+        dim_z = 1 if soc_meas_std is None else 2
+        ekf = ExtendedKalmanFilter(dim_x=2, dim_z=dim_z)
+        ekf.x = np.array([blk["soc"].iloc[0], r_init_ohm])
+        ekf.P = np.diag([0.02**2, r_init_std_ohm**2])
+        ekf.F = np.eye(2)
+        r_meas = np.diag([meas_std_v**2] + ([soc_meas_std**2] if dim_z == 2 else []))
+        prev_t = float(blk["t_start"].iloc[0])
+        for t, v, i, s, t_end in zip(blk["t"], blk["v"], blk["i"], blk["soc"], blk["t_end"]):
+            dt = max(float(t_end) - prev_t, 1e-3)
+            prev_t = float(t_end)
+            ekf.B = np.array([[-dt / (3600.0 * capacity_ah)], [0.0]])
+            ekf.Q = np.diag([q_soc_per_s**2 * dt, q_r_ohm_per_sqrt_s**2 * dt])
+            ekf.predict(u=np.array([i]))
+            z = np.array([v] + ([s] if dim_z == 2 else []))
+
+            def hjac(x, i=i):
+                h = [[ocv.slope_v(x[0]), -i]]
+                if dim_z == 2:
+                    h.append([1.0, 0.0])
+                return np.array(h)
+
+            def hx(x, i=i):
+                out = [float(ocv(x[0])) - i * x[1]]
+                if dim_z == 2:
+                    out.append(x[0])
+                return np.array(out)
+
+            # innovation gate on the voltage: a block holding an outlier is not used
+            hj = hjac(ekf.x)
+            s_v = float(hj[0] @ ekf.P @ hj[0] + r_meas[0, 0])
+            y_v = float(v - hx(ekf.x)[0])
+            if y_v**2 > gate_sigma**2 * s_v:
+                gated += 1
+                innov.append(y_v)
+                rows.append((t_off + t, ekf.x[0], ekf.x[1], math.sqrt(max(ekf.P[1, 1], 0.0))))
+                continue
+            ekf.update(z, hjac, hx, R=r_meas)
+            innov.append(float(ekf.y[0]))
+            rows.append((t_off + t, ekf.x[0], ekf.x[1], math.sqrt(max(ekf.P[1, 1], 0.0))))
+        ests.append((float(ekf.x[1]), float(ekf.P[1, 1])))
+        t_off += float(blk["t_end"].iloc[-1]) + 1.0
+    trace = pd.DataFrame(rows, columns=["t_s", "soc", "r_ohm", "r_std_ohm"])
+    if not ests:
+        return not_observed(name, UNIT, f"no run with {_COLS}", n_rows=n_rows), trace
+    w = np.array([1.0 / p for _, p in ests])
+    val = float(np.sum(w * np.array([e for e, _ in ests])) / w.sum())
+    se = float(math.sqrt(1.0 / w.sum()))
+    resid = np.array(innov)
+    status, reason = FitStatus.OK, ""
+    if se > 0.5 * r_init_std_ohm:
+        status, reason = FitStatus.NOT_IDENTIFIABLE, (
+            f"the filter barely learned R: posterior std {se:.3g} Ω vs prior {r_init_std_ohm:.3g} Ω")
+    return FitResult(name=name, value=val, unit=UNIT, status=status, reason=reason, std_error=se,
+                     ci=t_interval(val, se, 1e6, ci_level),
+                     residual_rms=float(np.sqrt(np.mean(resid**2))), n_samples=int(mask.sum()),
+                     mask=mask, residuals=resid,
+                     method=f"filterpy EKF on [SOC, R] at {rate_hz} Hz; end-of-run posterior, "
+                            "runs combined by inverse variance; normal CI",
+                     diagnostics={"per_run": ests, "capacity_ah": capacity_ah, "gated_blocks": gated,
+                                  "meas_std_v": meas_std_v},
+                     x=trace["t_s"].to_numpy(), y=trace["r_ohm"].to_numpy(),
+                     y_model=np.full(len(trace), val), xlabel="time [s]",
+                     ylabel="R [Ω]", ci_level=ci_level), trace
+
+
+def fit_pack_resistance(runs: Any, *, capacity_ah: float | None = None,
+                        ocv: OcvCurve | None = None, rate_hz: float = 5.0,
+                        k_sigma: float = 2.0, ls_kwargs: dict | None = None,
+                        kf_kwargs: dict | None = None) -> PackResistanceFit:
+    """Both estimates of pack R [Ω] and their agreement.
+
+    The EKF uses ``ocv`` if given, else the least-squares OCV (only when that fit is ok), and
+    ``capacity_ah`` if given, else the coulomb-count estimate (recorded in diagnostics).
+    """
+    frames = as_frames(runs)
+    n_rows = sum(len(f) for f in frames)
+    ls = fit_pack_resistance_ls(frames, **(ls_kwargs or {}))
+    kf_name = "accumulator.pack_resistance_ohm.ekf"
+    trace = pd.DataFrame()
+    curve = ocv if ocv is not None else (ls.diagnostics.get("ocv") if ls.ok else None)
+    cap_note = "given"
+    if capacity_ah is None:
+        usable = [f for f in frames if not require(f, _COLS)]
+        capacity_ah, cap_note = estimate_capacity_ah(usable) if usable else (math.nan, "no logs")
+    if curve is None:
+        kf = not_observed(kf_name, UNIT, f"no OCV curve: the least-squares fit is {ls.status} "
+                          f"({ls.reason}) and none was given", n_rows=n_rows)
+    elif capacity_ah is None or not np.isfinite(capacity_ah):
+        kf = not_observed(kf_name, UNIT, f"pack capacity unknown ({cap_note})", n_rows=n_rows)
+    else:
+        meas_std = _block_residual_rms(frames, ls, rate_hz) if ls.ok else 1.0
+        r0 = ls.value if ls.ok else 0.1
+        kw = {"r_init_ohm": r0, "r_init_std_ohm": max(r0, 0.05), "meas_std_v": meas_std,
+              "rate_hz": rate_hz, **(kf_kwargs or {})}
+        kf, trace = track_pack_resistance_kf(frames, ocv=curve, capacity_ah=capacity_ah, **kw)
+        kf = kf.replace(diagnostics={**kf.diagnostics, "capacity_note": cap_note})
+    return PackResistanceFit(ls=ls, kalman=kf, ocv=curve, agreement=compare(ls, kf, k_sigma=k_sigma,
+                             name="pack resistance LS vs EKF"), kalman_trace=trace)
+
+
+def _block_residual_rms(frames: list[pd.DataFrame], ls: FitResult, rate_hz: float) -> float:
+    """RMS of the least-squares voltage residual averaged in the EKF's blocks [V]."""
+    full = ls.y - ls.y_model
+    out, off = [], 0
+    for df in frames:
+        n = len(df)
+        t = column(df, "time_s")
+        r = pd.Series(full[off:off + n]).groupby(np.floor((t - t[0]) * rate_hz)).mean()
+        out.append(r.to_numpy())
+        off += n
+    r = np.concatenate(out)
+    r = r[np.isfinite(r)]
+    return float(max(np.sqrt(np.mean(r**2)), 1e-3)) if r.size else 1.0
