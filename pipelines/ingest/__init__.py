@@ -1,0 +1,14 @@
+"""Test-day ingest: dyno and car logs -> canonical Parquet runs + a DuckDB catalog.
+
+Python API (no DVC needed)::
+
+    from pipelines.ingest import ingest_testday, load_run
+    report = ingest_testday("data/raw/demo", "data/processed", "data/catalog.duckdb")
+    df, meta = load_run("data/processed", "demo", "dyno_rear_shaft")
+"""
+from .pipeline import IngestReport, RunResult, ingest_testday
+from .problems import IngestError, Problem
+from .store import load_run, read_metadata, run_path
+
+__all__ = ["IngestReport", "RunResult", "ingest_testday", "load_run", "read_metadata", "run_path",
+           "IngestError", "Problem"]

@@ -1,0 +1,213 @@
+"""The DuckDB catalog (``data/catalog.duckdb``): test days, runs, files, channels, laps,
+problems, and views over the processed Parquet files.
+
+Updates are atomic: the catalog is copied to a temporary file beside it, changed inside one
+transaction, checkpointed and moved over the original with ``os.replace``; any failure leaves
+the original untouched. A lock file serialises concurrent ingests. Every value from a log or
+a manifest (channel names, notes) reaches SQL as a bound parameter; the few identifiers built
+into view SQL are quoted with :func:`quote_ident`.
+"""
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import os
+import shutil
+from pathlib import Path
+
+import duckdb
+
+from .schema import CORNERS, CORNER_SPECS
+
+SCHEMA_VERSION = 1
+
+DDL = [
+    """CREATE TABLE IF NOT EXISTS testdays (
+        testday VARCHAR, date VARCHAR, venue VARCHAR, vehicle VARCHAR, ambient_temp_c DOUBLE,
+        air_density_kgpm3 DOUBLE, notes VARCHAR, raw_dir VARCHAR, manifest_sha256 VARCHAR,
+        attributes JSON, ingested_at TIMESTAMPTZ)""",
+    """CREATE TABLE IF NOT EXISTS runs (
+        testday VARCHAR, run VARCHAR, kind VARCHAR, motor VARCHAR, corner VARCHAR, measured_at VARCHAR,
+        gear_ratio DOUBLE, session VARCHAR, n_samples BIGINT, duration_s DOUBLE, sample_rate_hz DOUBLE,
+        parquet_path VARCHAR, parquet_abspath VARCHAR, content_sha256 VARCHAR, ingested_at TIMESTAMPTZ,
+        metadata JSON)""",
+    """CREATE TABLE IF NOT EXISTS files (
+        testday VARCHAR, run VARCHAR, path VARCHAR, logger VARCHAR, format VARCHAR, dbc VARCHAR,
+        sha256 VARCHAR, size_bytes BIGINT)""",
+    """CREATE TABLE IF NOT EXISTS channels (
+        testday VARCHAR, run VARCHAR, channel VARCHAR, unit VARCHAR, source_file VARCHAR, source_name VARCHAR,
+        source_unit VARCHAR, conversion VARCHAR, canonical BOOLEAN, n_samples BIGINT, n_valid BIGINT,
+        min DOUBLE, max DOUBLE, mean DOUBLE)""",
+    """CREATE TABLE IF NOT EXISTS laps (
+        testday VARCHAR, run VARCHAR, lap INTEGER, t_start_s DOUBLE, t_end_s DOUBLE, lap_time_s DOUBLE,
+        is_out_lap BOOLEAN, is_in_lap BOOLEAN, method VARCHAR)""",
+    """CREATE TABLE IF NOT EXISTS problems (
+        testday VARCHAR, run VARCHAR, file VARCHAR, channel VARCHAR, "row" BIGINT, row_kind VARCHAR,
+        severity VARCHAR, code VARCHAR, message VARCHAR, recorded_at TIMESTAMPTZ)""",
+    """CREATE TABLE IF NOT EXISTS catalog_info (key VARCHAR, value VARCHAR)""",
+]
+RUN_TABLES = ("runs", "files", "channels", "laps", "problems")
+
+
+def quote_ident(name: str) -> str:
+    """A DuckDB identifier in double quotes (embedded quotes doubled)."""
+    return '"' + str(name).replace('"', '""') + '"'
+
+
+def quote_literal(value: str) -> str:
+    """A SQL string literal (only used where DuckDB takes no parameters: view definitions)."""
+    return "'" + str(value).replace("'", "''") + "'"
+
+
+class Catalog:
+    """An open catalog transaction; use :func:`open_for_update` or :func:`connect_readonly`."""
+
+    def __init__(self, con: duckdb.DuckDBPyConnection):
+        self.con = con
+
+    # --- reads -------------------------------------------------------------------------
+    def run_hash(self, testday: str, run: str) -> tuple[str | None, str | None]:
+        row = self.con.execute("SELECT content_sha256, parquet_abspath FROM runs WHERE testday = ? AND run = ?",
+                               [testday, run]).fetchone()
+        return (row[0], row[1]) if row else (None, None)
+
+    def runs_of(self, testday: str) -> list[str]:
+        return [r[0] for r in self.con.execute("SELECT run FROM runs WHERE testday = ? "
+                                               "UNION SELECT run FROM problems WHERE testday = ? AND run IS NOT NULL",
+                                               [testday, testday]).fetchall()]
+
+    # --- writes ------------------------------------------------------------------------
+    def upsert_testday(self, attrs: dict, raw_dir: str, manifest_sha256: str | None) -> None:
+        self.con.execute("DELETE FROM testdays WHERE testday = ?", [attrs["testday"]])
+        self.con.execute(
+            "INSERT INTO testdays VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, now())",
+            [attrs["testday"], attrs.get("date"), attrs.get("venue"), attrs.get("vehicle"),
+             attrs.get("ambient_temp_c"), attrs.get("air_density_kgpm3"), attrs.get("notes"), raw_dir,
+             manifest_sha256, json.dumps(attrs, default=str)])
+
+    def delete_run(self, testday: str, run: str) -> None:
+        for t in RUN_TABLES:
+            self.con.execute(f"DELETE FROM {t} WHERE testday = ? AND run = ?", [testday, run])
+
+    def delete_testday_problems(self, testday: str) -> None:
+        self.con.execute("DELETE FROM problems WHERE testday = ? AND run IS NULL", [testday])
+
+    def insert_run(self, testday: str, rec: dict) -> None:
+        a = rec["attributes"]
+        self.con.execute(
+            "INSERT INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, now(), ?)",
+            [testday, a["run"], a["kind"], a.get("motor"), a.get("corner"), a.get("measured_at"), a.get("gear_ratio"),
+             a.get("session"), rec["n_samples"], rec["duration_s"], rec["sample_rate_hz"], rec["parquet_path"],
+             rec["parquet_abspath"], rec["content_sha256"], json.dumps(rec["metadata"], default=str)])
+        self.con.executemany("INSERT INTO files VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                             [[testday, a["run"], f["path"], f["logger"], f["format"], f.get("dbc"), f["sha256"],
+                               f["size_bytes"]] for f in rec["files"]])
+        self.con.executemany("INSERT INTO channels VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                             [[testday, a["run"], c["channel"], c.get("unit"), c.get("source_file"),
+                               c.get("source_name"), c.get("source_unit"), c.get("conversion"), c["canonical"],
+                               c["n_samples"], c["n_valid"], c["min"], c["max"], c["mean"]] for c in rec["channels"]])
+        if rec["laps"]:
+            self.con.executemany("INSERT INTO laps VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                                 [[testday, a["run"], lp["lap"], lp["t_start_s"], lp["t_end_s"], lp["lap_time_s"],
+                                   lp["is_out_lap"], lp["is_in_lap"], lp["method"]] for lp in rec["laps"]])
+
+    def insert_problems(self, testday: str, problems) -> None:
+        if problems:
+            self.con.executemany(
+                "INSERT INTO problems VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, now())",
+                [[testday, p.run, p.file, p.channel, p.row, p.row_kind, p.severity, p.code, p.message]
+                 for p in problems])
+
+    def refresh_views(self) -> None:
+        """(Re)create the views over every catalogued Parquet file.
+
+        ``samples``: every sample of every run with its run attributes (columns by name; a
+        channel a run lacks is NULL). ``corner_samples``: per-corner motor channels in long
+        form (corner, phase_current_a, motor_speed_rpm, torque_cmd_nm), track runs from their
+        ``_<corner>`` channels and dyno runs from their corner attribute, so e.g.
+        ``SELECT * FROM corner_samples WHERE corner = 'rl' AND phase_current_a > 150``.
+        """
+        con = self.con
+        for v in ("corner_samples", "samples", "lap_summary"):
+            con.execute(f"DROP VIEW IF EXISTS {v}")
+        con.execute("""CREATE VIEW lap_summary AS
+            SELECT l.*, r.session, t.date, t.venue FROM laps l
+            JOIN runs r USING (testday, run) JOIN testdays t USING (testday)""")
+        paths = [r[0] for r in con.execute("SELECT parquet_abspath FROM runs ORDER BY testday, run").fetchall()]
+        paths = [p for p in paths if p and os.path.exists(p)]
+        if not paths:
+            return
+        have = {r[0] for r in con.execute("SELECT DISTINCT channel FROM channels").fetchall()}
+        plist = "[" + ", ".join(quote_literal(p) for p in paths) + "]"
+        con.execute(f"""CREATE VIEW samples AS
+            SELECT r.testday, r.run, r.kind, r.motor, r.corner AS run_corner, r.session, p.* EXCLUDE (filename)
+            FROM read_parquet({plist}, union_by_name = true, filename = true) p
+            JOIN runs r ON p.filename = r.parquet_abspath""")
+        bases = list(CORNER_SPECS)
+        parts = []
+        for c in CORNERS:
+            cols = ", ".join((quote_ident(f"{b}_{c}") if f"{b}_{c}" in have else "CAST(NULL AS DOUBLE)")
+                             + f" AS {quote_ident(b)}" for b in bases)
+            parts.append(f"SELECT testday, run, kind, session, {quote_literal(c)} AS corner, time_s, {cols} "
+                         f"FROM samples WHERE kind = 'track'")
+        cols = ", ".join((quote_ident(b) if b in have else "CAST(NULL AS DOUBLE)") + f" AS {quote_ident(b)}"
+                         for b in bases)
+        parts.append(f"SELECT testday, run, kind, session, run_corner AS corner, time_s, {cols} "
+                     f"FROM samples WHERE kind = 'dyno'")
+        con.execute("CREATE VIEW corner_samples AS " + " UNION ALL ".join(parts))
+
+
+def _ensure_schema(con) -> None:
+    for stmt in DDL:
+        con.execute(stmt)
+    con.execute("DELETE FROM catalog_info WHERE key = 'schema_version'")
+    con.execute("INSERT INTO catalog_info VALUES ('schema_version', ?)", [str(SCHEMA_VERSION)])
+
+
+@contextlib.contextmanager
+def open_for_update(path: Path | str):
+    """Yield a Catalog on a temporary copy inside a transaction; on success the copy replaces
+    ``path`` atomically, on any exception the original stays as it was."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lock_path = path.with_name(path.name + ".lock")
+    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
+    with open(lock_path, "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            _cleanup(tmp)
+            if path.exists():
+                if Path(str(path) + ".wal").exists():  # fold a leftover WAL into the main file first
+                    duckdb.connect(str(path)).close()
+                shutil.copy2(path, tmp)
+            con = duckdb.connect(str(tmp))
+            try:
+                _ensure_schema(con)
+                con.execute("BEGIN TRANSACTION")
+                cat = Catalog(con)
+                try:
+                    yield cat
+                    cat.refresh_views()
+                    con.execute("COMMIT")
+                except BaseException:
+                    con.execute("ROLLBACK")
+                    raise
+                con.execute("CHECKPOINT")
+            finally:
+                con.close()
+            os.replace(tmp, path)
+        finally:
+            _cleanup(tmp)
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def _cleanup(tmp: Path) -> None:
+    for p in (tmp, Path(str(tmp) + ".wal")):
+        with contextlib.suppress(FileNotFoundError):
+            p.unlink()
+
+
+def connect_readonly(path: Path | str) -> duckdb.DuckDBPyConnection:
+    """A read-only connection to the catalog (for calibration and reports)."""
+    return duckdb.connect(str(path), read_only=True)

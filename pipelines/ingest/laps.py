@@ -1,0 +1,123 @@
+"""Lap segmentation of a track run: from the logger's lap counter, its beacon, a start/finish
+line crossing of the GPS trace, or distance; laps table with out/in laps flagged.
+
+Segments: the part before the first line crossing is the out-lap (lap 0), the part after the
+last crossing the in-lap; every segment between two crossings is a timed lap.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+EARTH_RADIUS_M = 6_371_008.8
+MIN_LAP_S = 5.0
+
+
+@dataclass
+class Lap:
+    lap: int
+    t_start_s: float
+    t_end_s: float
+    lap_time_s: float
+    is_out_lap: bool
+    is_in_lap: bool
+    method: str
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def crossings_from_counter(t: np.ndarray, lap: np.ndarray) -> np.ndarray:
+    """Times where the logger's lap counter changes, s."""
+    ok = ~np.isnan(lap)
+    tt, ll = t[ok], lap[ok]
+    return tt[1:][np.diff(ll) != 0]
+
+
+def crossings_from_beacon(t: np.ndarray, beacon: np.ndarray) -> np.ndarray:
+    """Times of the beacon's rising edges, s."""
+    b = np.nan_to_num(beacon) > 0.5
+    return t[1:][b[1:] & ~b[:-1]] if len(b) > 1 else np.zeros(0)
+
+
+def crossings_from_gps(t, lat_deg, lon_deg, sf_lat_deg, sf_lon_deg, half_width_m=15.0) -> np.ndarray:
+    """Times the GPS trace crosses the start/finish gate, s (interpolated between fixes).
+
+    The gate is a segment through the start/finish point, ``2 * half_width_m`` long,
+    perpendicular to the direction the car travels when it passes closest to the point.
+    Only forward crossings count."""
+    ok = ~(np.isnan(lat_deg) | np.isnan(lon_deg))
+    t, lat, lon = t[ok], lat_deg[ok], lon_deg[ok]
+    if len(t) < 3:
+        return np.zeros(0)
+    x = np.radians(lon - sf_lon_deg) * EARTH_RADIUS_M * np.cos(np.radians(sf_lat_deg))
+    y = np.radians(lat - sf_lat_deg) * EARTH_RADIUS_M
+    r = np.hypot(x, y)
+    k = int(np.argmin(r))
+    if r[k] > 3 * half_width_m:
+        return np.zeros(0)
+    k0, k1 = max(k - 2, 0), min(k + 2, len(t) - 1)
+    d = np.array([x[k1] - x[k0], y[k1] - y[k0]])
+    d /= np.linalg.norm(d) or 1.0
+    s = x * d[0] + y * d[1]  # along-track coordinate, gate at s = 0
+    lat_off = -x * d[1] + y * d[0]
+    i = np.flatnonzero((s[:-1] < 0) & (s[1:] >= 0))
+    frac = -s[i] / (s[i + 1] - s[i])
+    off = lat_off[i] + frac * (lat_off[i + 1] - lat_off[i])
+    keep = np.abs(off) <= half_width_m
+    tc = t[i] + frac * (t[i + 1] - t[i])
+    return tc[keep]
+
+
+def crossings_from_distance(t, distance_m, lap_length_m, sf_distance_m=0.0) -> np.ndarray:
+    """Times the run's distance passes ``sf_distance_m + k * lap_length_m``, s."""
+    ok = ~np.isnan(distance_m)
+    t, d = t[ok], distance_m[ok]
+    if len(d) < 2:
+        return np.zeros(0)
+    d = np.maximum.accumulate(d)
+    marks = np.arange(sf_distance_m, d[-1] + 1e-9, lap_length_m)
+    marks = marks[marks > d[0]]
+    return np.interp(marks, d, t)
+
+
+def debounce(tc: np.ndarray, min_lap_s: float = MIN_LAP_S) -> np.ndarray:
+    """Drop crossings closer than ``min_lap_s`` to the previous kept one."""
+    out = []
+    for x in np.sort(tc):
+        if not out or x - out[-1] >= min_lap_s:
+            out.append(x)
+    return np.asarray(out)
+
+
+def segment(t: np.ndarray, columns: dict, start_finish: dict | None = None,
+            lap_length_m: float | None = None) -> tuple[list[Lap], np.ndarray | None, str | None]:
+    """Laps of a run and a per-sample lap number (None if no method applies)."""
+    sf = start_finish or {}
+    tc, method = None, None
+    if "lap" in columns and np.isfinite(columns["lap"]).any():
+        tc, method = crossings_from_counter(t, columns["lap"]), "lap counter"
+    elif "beacon" in columns and (np.nan_to_num(columns["beacon"]) > 0.5).any():
+        tc, method = crossings_from_beacon(t, columns["beacon"]), "beacon"
+    elif {"gps_lat_deg", "gps_lon_deg"} <= set(columns) and "lat_deg" in sf and "lon_deg" in sf:
+        tc = crossings_from_gps(t, columns["gps_lat_deg"], columns["gps_lon_deg"], sf["lat_deg"], sf["lon_deg"],
+                                sf.get("half_width_m") or 15.0)
+        method = "gps start/finish crossing"
+    elif "distance_m" in columns and lap_length_m:
+        tc = crossings_from_distance(t, columns["distance_m"], lap_length_m, sf.get("distance_m") or 0.0)
+        method = "distance"
+    if tc is None:
+        return [], None, None
+    tc = debounce(tc)
+    edges = np.concatenate([[t[0]], tc, [t[-1]]])
+    laps = []
+    n = len(edges) - 1
+    for k in range(n):
+        a, b = float(edges[k]), float(edges[k + 1])
+        if b <= a:
+            continue
+        laps.append(Lap(lap=k, t_start_s=a, t_end_s=b, lap_time_s=b - a,
+                        is_out_lap=(k == 0), is_in_lap=(k == n - 1 and k > 0), method=method))
+    number = np.searchsorted(tc, t, side="right").astype(np.float64)
+    return laps, number, method

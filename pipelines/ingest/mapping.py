@@ -1,0 +1,112 @@
+"""Source channels -> canonical channels through a logger profile and the units table."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .problems import Problem, error
+from .readers.base import RawTable
+from .schema import spec_for
+from .units import UnitError, UnitsTable
+
+
+@dataclass
+class MappedFile:
+    """One file's channels in canonical names and units, on its own time base ``time_s``."""
+
+    file: str
+    time_s: np.ndarray
+    columns: dict[str, np.ndarray]
+    provenance: dict[str, dict]
+    rows: np.ndarray
+    row_kind: str
+    problems: list[Problem] = field(default_factory=list)
+    meta: dict = field(default_factory=dict)
+
+
+def map_table(tab: RawTable, profile, units: UnitsTable, file: str, time_offset_s: float = 0.0) -> MappedFile:
+    """Rename and convert the channels of ``tab`` as ``profile`` says.
+
+    Mapped channels get the canonical unit (their source unit from the profile, else from the
+    file); an unknown or missing unit drops that channel with an error problem. Unmapped
+    channels pass through untouched (name, unit, values), except that an unmapped source
+    name that is itself canonical is taken in canonical units (canonical CSV/Parquet).
+    Time is rebased to start at 0 s, then ``time_offset_s`` is added.
+    """
+    problems = list(tab.problems)
+    # time
+    tunit = profile.time_unit or tab.time_unit or "s"
+    try:
+        tconv = units.conversion(tunit, "s", "time")
+    except UnitError as exc:
+        raise error("unknown_unit", f"time channel: {exc}", file=file, channel=tab.time_name) from None
+    t = tconv.apply(tab.time)
+    if len(t) == 0:
+        raise error("no_data", "no samples", file=file)
+    if np.isnan(t).any():
+        i = int(np.flatnonzero(np.isnan(t))[0])
+        raise error("bad_time", "time is missing (NaN/empty)", file=file, channel=tab.time_name,
+                    row=int(tab.rows[i]), row_kind=tab.row_kind)
+    t0 = float(t[0])
+    time_s = t - t0 + time_offset_s
+    cols: dict[str, np.ndarray] = {}
+    prov: dict[str, dict] = {"time_s": {
+        "source_file": file, "source_name": tab.time_name, "source_unit": tunit, "unit": "s",
+        "conversion": _describe(tconv.describe(), f"rebased: first sample {t0:.9g} s -> {time_offset_s:g} s"),
+    }}
+    mapped_targets = {cm.name for cm in profile.channels.values()}
+    for src, values in tab.columns.items():
+        cm = profile.target_of(src)
+        file_unit = tab.units.get(src)
+        if cm is None:
+            spec = spec_for(src)
+            if spec is not None and src not in mapped_targets:
+                target, src_unit, scale, offset = src, (file_unit or spec.unit), 1.0, 0.0
+            else:
+                name = src if src not in mapped_targets and src != "time_s" else f"raw_{src}"
+                if name in cols:
+                    problems.append(Problem("warning", "duplicate_channel", f"pass-through name {name!r} repeats; "
+                                            "the first is kept", file=file, channel=src))
+                    continue
+                cols[name] = np.asarray(values, dtype=np.float64)
+                prov[name] = {"source_file": file, "source_name": src, "source_unit": file_unit,
+                              "unit": file_unit, "conversion": _describe("none (pass-through)", tab.notes.get(src))}
+                continue
+        else:
+            target, src_unit, scale, offset = cm.name, (cm.unit or file_unit), cm.scale, cm.offset
+            spec = spec_for(target)
+        if spec is None:  # profile maps to a non-canonical name: rename only
+            cols[target] = np.asarray(values, dtype=np.float64) * scale + offset
+            prov[target] = {"source_file": file, "source_name": src, "source_unit": src_unit, "unit": src_unit,
+                            "conversion": _describe(_affine(scale, offset), tab.notes.get(src))}
+            continue
+        if not src_unit:
+            problems.append(Problem("error", "unknown_unit", f"no unit for source channel {src!r} -> {target}: the file "
+                                    "gives none and the profile sets none", file=file, channel=target))
+            continue
+        try:
+            conv = units.conversion(src_unit, spec.unit, spec.dimension)
+        except UnitError as exc:
+            problems.append(Problem("error", "unknown_unit", f"source channel {src!r}: {exc}; channel not ingested",
+                                    file=file, channel=target))
+            continue
+        v = np.asarray(values, dtype=np.float64)
+        if scale != 1.0 or offset != 0.0:
+            v = v * scale + offset
+        cols[target] = conv.apply(v)
+        prov[target] = {"source_file": file, "source_name": src, "source_unit": src_unit, "unit": spec.unit,
+                        "conversion": _describe(_affine(scale, offset), conv.describe(), tab.notes.get(src))}
+    return MappedFile(file=file, time_s=time_s, columns=cols, provenance=prov, rows=tab.rows,
+                      row_kind=tab.row_kind, problems=problems, meta=dict(tab.meta, t0_source=t0))
+
+
+def _affine(scale: float, offset: float) -> str:
+    if scale == 1.0 and offset == 0.0:
+        return "none"
+    return f"profile: x * {scale:g} + {offset:g}"
+
+
+def _describe(*parts) -> str:
+    kept = [p for p in parts if p and p != "none"]
+    return "; ".join(kept) if kept else "none"

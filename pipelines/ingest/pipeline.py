@@ -1,0 +1,302 @@
+"""Ingest of one test-day folder: manifest -> readers -> mapping -> checks -> merge -> laps
+-> Parquet + catalog. One bad file never stops the other runs."""
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import catalog as catalog_mod
+from . import laps as laps_mod
+from . import resample, store, validate
+from .mapping import MappedFile, map_table
+from .problems import IngestError, Problem
+from .profiles import load_profile
+from .readers import read_file
+from .schema import SPECS, CORNER_SPECS, CORNERS, spec_for
+from .testday import MANIFEST_NAME, Manifest, RunSpec, load_manifest
+from .units import default_units
+
+INGEST_VERSION = 1  # bump when processing changes so runs re-ingest
+
+
+@dataclass
+class RunResult:
+    run: str
+    status: str  # 'ingested' | 'unchanged' | 'failed'
+    parquet: str | None = None
+    n_samples: int = 0
+    problems: list[Problem] = field(default_factory=list)
+
+
+@dataclass
+class IngestReport:
+    """What an ingest did: per run status, every problem, where outputs went."""
+
+    testday: str
+    raw_dir: str
+    catalog_path: str
+    processed_dir: str
+    runs: list[RunResult] = field(default_factory=list)
+    problems: list[Problem] = field(default_factory=list)  # all, including test-day level
+    elapsed_s: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return not any(p.severity == "error" for p in self.problems)
+
+    def by_status(self, status: str) -> list[str]:
+        return [r.run for r in self.runs if r.status == status]
+
+    def summary(self) -> str:
+        lines = [f"test day {self.testday}: {len(self.by_status('ingested'))} ingested, "
+                 f"{len(self.by_status('unchanged'))} unchanged, {len(self.by_status('failed'))} failed, "
+                 f"{len(self.problems)} problem(s) in {self.elapsed_s:.2f} s"]
+        lines += [f"  {r.status:9s} {r.run}" + (f" ({r.n_samples} samples)" if r.n_samples else "") for r in self.runs]
+        lines += ["  " + p.text() for p in self.problems]
+        return "\n".join(lines)
+
+
+def sha256_file(path: Path, chunk: int = 1 << 20) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while b := fh.read(chunk):
+            h.update(b)
+    return h.hexdigest()
+
+
+def ingest_testday(raw_dir: Path | str, processed_root: Path | str = "data/processed",
+                   catalog_path: Path | str = "data/catalog.duckdb", *, profile_dir: Path | str | None = None,
+                   force: bool = False) -> IngestReport:
+    """Ingest ``raw_dir`` (a test-day folder with ``testday.yaml``).
+
+    Writes ``<processed_root>/<testday>/<run>.parquet`` for each run that ingests and updates
+    the catalog atomically. Runs whose inputs (file hashes, profiles, DBCs, manifest entry)
+    are unchanged since the last ingest are skipped unless ``force``. Raw files are only read.
+    """
+    t_start = time.perf_counter()
+    raw_dir = Path(raw_dir)
+    processed_root = Path(processed_root)
+    units = default_units()
+    report = IngestReport(testday=raw_dir.resolve().name, raw_dir=str(raw_dir), catalog_path=str(catalog_path),
+                          processed_dir=str(processed_root))
+    try:
+        manifest, mproblems = load_manifest(raw_dir)
+    except IngestError as exc:  # the manifest itself is unusable: record and stop this test day
+        report.problems.append(exc.problem)
+        with catalog_mod.open_for_update(catalog_path) as cat:
+            cat.delete_testday_problems(report.testday)
+            cat.insert_problems(report.testday, [exc.problem])
+        report.elapsed_s = time.perf_counter() - t_start
+        return report
+    report.testday = manifest.testday
+    report.problems.extend(mproblems)
+    outdir = processed_root / manifest.testday
+    staging = Path(tempfile.mkdtemp(prefix=".ingest-", dir=_mkdir(processed_root)))
+    records: dict[str, dict] = {}
+    try:
+        with catalog_mod.open_for_update(catalog_path) as cat:
+            for rs in manifest.runs:
+                res, rec = _ingest_run(manifest, rs, cat, outdir, staging, units, profile_dir, force)
+                report.runs.append(res)
+                report.problems.extend(res.problems)
+                if res.status == "unchanged":
+                    continue
+                cat.delete_run(manifest.testday, rs.run)
+                if rec is not None:
+                    records[rs.run] = rec
+                    cat.insert_run(manifest.testday, rec)
+                cat.insert_problems(manifest.testday, res.problems)
+            # runs invalid in the manifest: their old rows go, their problems are recorded
+            failed_in_manifest = {p.run for p in mproblems if p.run}
+            for run in sorted(failed_in_manifest):
+                cat.delete_run(manifest.testday, run)
+                report.runs.append(RunResult(run=run, status="failed",
+                                             problems=[p for p in mproblems if p.run == run]))
+                cat.insert_problems(manifest.testday, [p for p in mproblems if p.run == run])
+            listed = {r.run for r in manifest.runs} | failed_in_manifest
+            for old in cat.runs_of(manifest.testday):
+                if old not in listed:  # no longer in the manifest
+                    cat.delete_run(manifest.testday, old)
+                    _unlink(store.run_path(processed_root, manifest.testday, old))
+            cat.delete_testday_problems(manifest.testday)
+            cat.insert_problems(manifest.testday, [p for p in mproblems if not p.run])
+            cat.upsert_testday(manifest.attributes(), str(raw_dir.resolve()),
+                               sha256_file(raw_dir / MANIFEST_NAME))
+            # outputs go in place before the catalog that points at them is committed
+            outdir.mkdir(parents=True, exist_ok=True)
+            for run, rec in records.items():
+                (staging / f"{run}.parquet").replace(outdir / f"{run}.parquet")
+            for r in report.runs:
+                if r.status == "failed":
+                    _unlink(store.run_path(processed_root, manifest.testday, r.run))
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    report.elapsed_s = time.perf_counter() - t_start
+    return report
+
+
+def _mkdir(p: Path) -> Path:
+    p.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def _unlink(p: Path) -> None:
+    try:
+        p.unlink()
+    except FileNotFoundError:
+        pass
+
+
+def _run_hash(manifest: Manifest, rs: RunSpec, file_info: list[dict]) -> str:
+    doc = {"version": INGEST_VERSION, "attributes": rs.attributes(), "files": file_info,
+           "laps": {"start_finish": manifest.start_finish, "lap_length_m": manifest.lap_length_m},
+           "corners": list(manifest.driven_corners),
+           "units": sha256_file(Path(__file__).resolve().parents[2] / "conf" / "units.yaml")}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def _ingest_run(manifest: Manifest, rs: RunSpec, cat, outdir: Path, staging: Path, units, profile_dir, force):
+    res = RunResult(run=rs.run, status="failed")
+    problems: list[Problem] = []
+    try:
+        profiles, file_info = [], []
+        for fs in rs.files:
+            prof = load_profile(fs.logger, profile_dir)
+            dbc = fs.dbc_abspath or prof.dbc
+            info = {"path": fs.path, "logger": fs.logger, "format": prof.format, "profile_sha256": prof.sha256,
+                    "sha256": sha256_file(fs.abspath), "size_bytes": fs.abspath.stat().st_size,
+                    "dbc": fs.dbc or (str(prof.dbc) if prof.dbc else None),
+                    "dbc_sha256": sha256_file(dbc) if dbc and Path(dbc).is_file() else None,
+                    "time_offset_s": fs.time_offset_s}
+            profiles.append((fs, prof, dbc))
+            file_info.append(info)
+        h = _run_hash(manifest, rs, file_info)
+        old_hash, old_path = cat.run_hash(manifest.testday, rs.run)
+        if not force and old_hash == h and old_path and Path(old_path).is_file():
+            res.status = "unchanged"
+            res.parquet = old_path
+            return res, None
+        mapped: list[MappedFile] = []
+        for fs, prof, dbc in profiles:
+            try:
+                tab = read_file(fs, prof, dbc)
+                m = map_table(tab, prof, units, fs.path, fs.time_offset_s)
+                m = validate.check_time(m)
+                validate.check_gaps(m)
+                validate.check_ranges(m)
+                problems.extend(m.problems)
+                mapped.append(m)
+            except IngestError as exc:
+                problems.append(exc.problem)
+        if len(mapped) < len(rs.files):
+            problems.append(Problem("error", "run_failed", f"run not ingested: {len(rs.files) - len(mapped)} of its "
+                                    f"{len(rs.files)} file(s) could not be read", file=", ".join(f.path for f in rs.files)))
+            raise _Abort
+        time_s, cols, prov = _merge(mapped, problems)
+        problems.extend(validate.check_required(cols, rs.kind, manifest.driven_corners, [m.file for m in mapped]))
+        if any(p.severity == "error" for p in problems):
+            raise _Abort
+        lap_rows = []
+        if rs.kind == "track":
+            lap_list, number, method = laps_mod.segment(time_s, cols, manifest.start_finish, manifest.lap_length_m)
+            if number is None:
+                problems.append(Problem("warning", "no_laps", "no lap segmentation possible: no lap/beacon channel, "
+                                        "no start_finish lat/lon for the GPS trace, no lap_length_m for distance",
+                                        file=", ".join(m.file for m in mapped)))
+            else:
+                lap_rows = [lp.as_dict() for lp in lap_list]
+                if "lap" not in cols:
+                    cols["lap"] = number
+                    prov["lap"] = {"source_file": None, "source_name": None, "source_unit": None, "unit": "count",
+                                   "conversion": f"derived: lap segmentation by {method}"}
+        df = _frame(time_s, cols)
+        unit_of = {k: v.get("unit") for k, v in prov.items()}
+        n = len(df)
+        dur = float(time_s[-1] - time_s[0])
+        meta = {"lapcal_ingest_version": INGEST_VERSION, **rs.attributes(), "testday": manifest.testday,
+                "testday_attributes": manifest.attributes(), "files": file_info, "channels": prov,
+                "laps": lap_rows, "content_sha256": h, "n_samples": n,
+                "warnings": [p.as_dict() for p in problems]}
+        store.write_run(staging / f"{rs.run}.parquet", df, meta, unit_of)
+        final = store.run_path(outdir.parent, manifest.testday, rs.run)
+        channels = []
+        for name in df.columns:
+            v = df[name].to_numpy(dtype=np.float64)
+            ok = np.isfinite(v)
+            p = prov.get(name, {})
+            channels.append({"channel": name, "unit": p.get("unit"), "source_file": p.get("source_file"),
+                             "source_name": p.get("source_name"), "source_unit": p.get("source_unit"),
+                             "conversion": p.get("conversion"), "canonical": spec_for(name) is not None,
+                             "n_samples": n, "n_valid": int(ok.sum()),
+                             "min": float(v[ok].min()) if ok.any() else None,
+                             "max": float(v[ok].max()) if ok.any() else None,
+                             "mean": float(v[ok].mean()) if ok.any() else None})
+        rec = {"attributes": rs.attributes(), "n_samples": n, "duration_s": dur,
+               "sample_rate_hz": (n - 1) / dur if dur > 0 else None,
+               "parquet_path": f"{manifest.testday}/{rs.run}.parquet", "parquet_abspath": str(final.resolve()),
+               "content_sha256": h, "metadata": {k: v for k, v in meta.items() if k != "warnings"},
+               "files": file_info, "channels": channels, "laps": lap_rows}
+        res.status, res.parquet, res.n_samples = "ingested", str(final), n
+        return _finish(res, problems, rs.run), rec
+    except _Abort:
+        return _finish(res, problems, rs.run), None
+    except IngestError as exc:
+        problems.append(exc.problem)
+        return _finish(res, problems, rs.run), None
+    except Exception as exc:  # a reader bug or an unforeseen corruption: record, never crash the day
+        problems.append(Problem("error", "internal", f"unexpected {type(exc).__name__}: {exc}",
+                                file=", ".join(f.path for f in rs.files)))
+        return _finish(res, problems, rs.run), None
+
+
+class _Abort(Exception):
+    pass
+
+
+def _finish(res: RunResult, problems: list[Problem], run: str) -> RunResult:
+    for p in problems:
+        p.run = run
+    res.problems = problems
+    return res
+
+
+def _merge(mapped: list[MappedFile], problems: list[Problem]):
+    """Channels of all files of a run on the first file's time base."""
+    base = mapped[0]
+    t = base.time_s
+    cols = dict(base.columns)
+    prov = dict(base.provenance)
+    step = float(np.median(np.diff(t)))
+    for m in mapped[1:]:
+        timeout = resample.default_timeout(m.time_s, step)
+        for name, v in m.columns.items():
+            if name in cols:
+                problems.append(Problem("warning", "duplicate_channel", f"channel also comes from {prov[name]['source_file']}; "
+                                        "this file's copy is not used", file=m.file, channel=name))
+                continue
+            spec = spec_for(name)
+            mode = spec.interp if spec else "linear"
+            cols[name] = resample.align(m.time_s, v, t, mode, timeout)
+            p = dict(m.provenance[name])
+            p["conversion"] = "; ".join(x for x in (p.get("conversion"), f"{mode} onto {base.file} time base")
+                                        if x and x != "none")
+            prov[name] = p
+    return t, cols, prov
+
+
+_ORDER = {name: i for i, name in enumerate(list(SPECS) + [f"{b}_{c}" for b in CORNER_SPECS for c in CORNERS])}
+
+
+def _frame(time_s: np.ndarray, cols: dict) -> pd.DataFrame:
+    names = sorted(cols, key=lambda n: (0, _ORDER[n]) if n in _ORDER else (1, n))
+    data = {"time_s": time_s}
+    data.update({n: cols[n] for n in names if n != "time_s"})
+    return pd.DataFrame(data)

@@ -1,0 +1,123 @@
+"""Logger profiles: YAML files in the Hydra config group ``conf/logger/<name>.yaml``.
+
+A profile says which reader parses a logger's files and maps its source channel names and
+units to canonical channels, so a team adds a logger with YAML, not code::
+
+    name: motec_i2_csv
+    format: motec_csv            # canonical_csv | canonical_parquet | motec_csv | aim_csv | mf4 | can_log
+    time: {source: Time, unit: s}
+    channels:
+      Ground Speed: {name: speed_mps}           # unit taken from the file's units row
+      G Force Lat: {name: accel_lat_mps2, unit: G}
+      Pack Current: {name: pack_current_a, unit: A, scale: -1}   # logger has charge positive
+
+``scale``/``offset`` (optional) are applied in the source unit before unit conversion.
+Profiles are loaded with ``yaml.safe_load``; Hydra instantiation keys are refused.
+"""
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from .problems import error
+from .testday import PROFILE_RE
+
+DEFAULT_PROFILE_DIR = Path(__file__).resolve().parents[2] / "conf" / "logger"
+FORMATS = ("canonical_csv", "canonical_parquet", "motec_csv", "aim_csv", "mf4", "can_log")
+PROFILE_KEYS = {"name", "description", "format", "time", "channels", "resample_hz", "dbc", "hold_timeout_s",
+                "can_bus_channel"}
+CHANNEL_KEYS = {"name", "unit", "scale", "offset"}
+
+
+@dataclass(frozen=True)
+class ChannelMap:
+    """Source channel -> target channel, with the source unit (None: take it from the file)."""
+
+    source: str
+    name: str
+    unit: str | None = None
+    scale: float = 1.0
+    offset: float = 0.0
+
+
+@dataclass
+class Profile:
+    """A parsed logger profile."""
+
+    name: str
+    format: str
+    path: Path
+    sha256: str
+    description: str = ""
+    time_source: str | None = None
+    time_unit: str | None = None
+    channels: dict[str, ChannelMap] = field(default_factory=dict)
+    resample_hz: float | None = None
+    dbc: Path | None = None
+    hold_timeout_s: float | None = None
+
+    def target_of(self, source: str) -> ChannelMap | None:
+        return self.channels.get(source)
+
+
+def load_profile(name: str, profile_dir: Path | str | None = None) -> Profile:
+    """Load ``<profile_dir>/<name>.yaml`` (default ``conf/logger``). Raises IngestError naming
+    the profile file and the field at fault."""
+    pdir = Path(profile_dir) if profile_dir else DEFAULT_PROFILE_DIR
+    if not PROFILE_RE.match(name or ""):
+        raise error("bad_profile", f"logger profile name {name!r} must match {PROFILE_RE.pattern}")
+    path = pdir / f"{name}.yaml"
+    where = f"conf/logger/{name}.yaml"
+    if not path.is_file():
+        known = sorted(p.stem for p in pdir.glob("*.yaml"))
+        raise error("unknown_profile", f"no logger profile {name!r} (known: {', '.join(known) or 'none'})",
+                    file=where)
+    raw = path.read_bytes()
+    try:
+        doc = yaml.safe_load(raw.decode("utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise error("bad_profile", f"not valid YAML: {str(exc).splitlines()[0]}", file=where) from None
+    if not isinstance(doc, dict):
+        raise error("bad_profile", "top level must be a mapping", file=where)
+    unknown = set(map(str, doc)) - PROFILE_KEYS
+    if unknown:
+        raise error("bad_profile", f"unknown field(s) {sorted(unknown)}; allowed: {sorted(PROFILE_KEYS)}", file=where)
+    fmt = doc.get("format")
+    if fmt not in FORMATS:
+        raise error("bad_profile", f"field 'format' must be one of {FORMATS}, got {fmt!r}", file=where)
+    time = doc.get("time") or {}
+    if not isinstance(time, dict) or set(time) - {"source", "unit"}:
+        raise error("bad_profile", f"field 'time' must be a mapping of source/unit, got {time!r}", file=where)
+    chans = {}
+    for src, m in (doc.get("channels") or {}).items():
+        src = str(src)
+        if isinstance(m, str):
+            m = {"name": m}
+        if not isinstance(m, dict) or set(m) - CHANNEL_KEYS or not isinstance(m.get("name"), str):
+            raise error("bad_profile", f"channels[{src!r}] must be a mapping with 'name' (and optional "
+                        f"{sorted(CHANNEL_KEYS - {'name'})}), got {m!r}", file=where)
+        for k in ("scale", "offset"):
+            if k in m and (isinstance(m[k], bool) or not isinstance(m[k], (int, float))):
+                raise error("bad_profile", f"channels[{src!r}].{k} must be a number, got {m[k]!r}", file=where)
+        chans[src] = ChannelMap(source=src, name=m["name"], unit=None if m.get("unit") is None else str(m["unit"]),
+                                scale=float(m.get("scale", 1.0)), offset=float(m.get("offset", 0.0)))
+    targets = [c.name for c in chans.values()]
+    dup = sorted({t for t in targets if targets.count(t) > 1})
+    if dup:
+        raise error("bad_profile", f"several source channels map to {dup}", file=where)
+    dbc = doc.get("dbc")
+    if dbc is not None:
+        dbc = (pdir / str(dbc)).resolve()
+    rhz = doc.get("resample_hz")
+    if rhz is not None and (isinstance(rhz, bool) or not isinstance(rhz, (int, float)) or rhz <= 0):
+        raise error("bad_profile", f"resample_hz must be a positive number, got {rhz!r}", file=where)
+    hto = doc.get("hold_timeout_s")
+    return Profile(
+        name=str(doc.get("name", name)), format=fmt, path=path, sha256=hashlib.sha256(raw).hexdigest(),
+        description=str(doc.get("description", "")), time_source=time.get("source"), time_unit=time.get("unit"),
+        channels=chans, resample_hz=None if rhz is None else float(rhz), dbc=dbc,
+        hold_timeout_s=None if hto is None else float(hto),
+    )

@@ -1,0 +1,28 @@
+"""Readers, one per log format; each returns a ``RawTable`` of source channels."""
+from __future__ import annotations
+
+from .base import RawTable
+from .can_log import read_can_log
+from .canonical import read_canonical_csv, read_canonical_parquet
+from .header_csv import read_header_csv
+from .mf4 import read_mf4
+
+
+def read_file(spec, profile, dbc_path=None) -> RawTable:
+    """Read one manifest file entry with its profile's reader."""
+    fmt = profile.format
+    if fmt == "canonical_csv":
+        return read_canonical_csv(spec.abspath, profile, spec.path)
+    if fmt == "canonical_parquet":
+        return read_canonical_parquet(spec.abspath, profile, spec.path)
+    if fmt in ("motec_csv", "aim_csv"):
+        return read_header_csv(spec.abspath, profile, spec.path)
+    dbc_label = spec.dbc or (str(profile.dbc) if profile.dbc else None)
+    if fmt == "mf4":
+        return read_mf4(spec.abspath, profile, spec.path, dbc_path, dbc_label)
+    if fmt == "can_log":
+        return read_can_log(spec.abspath, profile, spec.path, dbc_path, dbc_label)
+    raise ValueError(f"no reader for format {fmt!r}")
+
+
+__all__ = ["RawTable", "read_file"]

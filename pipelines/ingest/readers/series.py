@@ -1,0 +1,45 @@
+"""Turning per-signal series (CAN messages, MF4 channel groups) into one RawTable."""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import resample
+from ..schema import spec_for
+from .base import RawTable
+
+
+def table_from_series(series: dict, units: dict, profile, *, grid=None, meta=None, problems=None,
+                      source_kind: str = "series", rate_hz: float | None = None) -> RawTable:
+    """Align ``series`` (name -> (t_s, values)) onto ``grid`` or a grid at ``profile.resample_hz``
+    (default: the timestamps of the longest series). Interpolation per channel follows the
+    canonical target's spec (hold for counters, event for beacons, linear otherwise; integer
+    CAN values from DBC-decoded logs are held)."""
+    nonempty = {k: v for k, v in series.items() if len(v[0])}
+    rate_hz = rate_hz or profile.resample_hz
+    if grid is None:
+        if rate_hz:
+            t0 = min(float(v[0][0]) for v in nonempty.values())
+            t1 = max(float(v[0][-1]) for v in nonempty.values())
+            grid = resample.uniform_grid(t0, t1, rate_hz)
+        else:
+            grid = max(nonempty.values(), key=lambda v: len(v[0]))[0]
+    step = float(np.median(np.diff(grid))) if len(grid) > 1 else 1.0
+    cols, notes = {}, {}
+    for name, (t, v) in series.items():
+        t = np.asarray(t, dtype=np.float64)
+        cm = profile.target_of(name)
+        spec = spec_for(cm.name if cm else name)
+        mode = spec.interp if spec is not None and spec.interp != "linear" else (
+            "hold" if source_kind == "can" else "linear")
+        if len(t) > 1 and np.any(np.diff(t) < 0):
+            o = np.argsort(t, kind="stable")
+            t, v = t[o], np.asarray(v)[o]
+        timeout = profile.hold_timeout_s or resample.default_timeout(t, step)
+        same = len(t) == len(grid) and np.array_equal(t, grid)
+        cols[name] = np.asarray(v, dtype=np.float64) if same else resample.align(t, v, grid, mode, timeout)
+        if not same:
+            rate = f"{1.0 / step:.6g} Hz" if rate_hz else "the longest group's timestamps"
+            notes[name] = f"{mode} onto {rate} (stale after {timeout:.3g} s)"
+    return RawTable(time=np.asarray(grid, dtype=np.float64), time_name="time", time_unit="s", columns=cols,
+                    units=dict(units), rows=np.arange(len(grid), dtype=np.int64), row_kind="sample",
+                    meta=meta or {}, notes=notes, problems=list(problems or []))

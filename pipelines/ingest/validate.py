@@ -1,0 +1,99 @@
+"""Checks on a file's mapped channels and on a run's channel set.
+
+Row numbers in messages are the file's own (text line, or sample/frame index), so a
+teammate can open the file at the place the problem is.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .mapping import MappedFile
+from .problems import Problem, error
+from .schema import REQUIRED_TRACK_PER_CORNER, required_channels
+
+MAX_GAPS_LISTED = 3
+
+
+def check_time(m: MappedFile) -> MappedFile:
+    """Time must be finite and strictly increasing. Backwards time is fatal for the file;
+    duplicate timestamps keep the first sample and report the rest."""
+    t = m.time_s
+    if not np.all(np.isfinite(t)):
+        i = int(np.flatnonzero(~np.isfinite(t))[0])
+        raise error("bad_time", "time is not finite", file=m.file, channel="time_s", row=int(m.rows[i]),
+                    row_kind=m.row_kind)
+    dt = np.diff(t)
+    back = np.flatnonzero(dt < 0)
+    if len(back):
+        i = int(back[0]) + 1
+        raise error("time_backwards", f"time goes backwards: {t[i]:.6g} s after {t[i - 1]:.6g} s "
+                    f"({len(back)} place(s) in the file); file not ingested", file=m.file, channel="time_s",
+                    row=int(m.rows[i]), row_kind=m.row_kind)
+    dup = np.flatnonzero(dt == 0)
+    if len(dup):
+        i = int(dup[0]) + 1
+        m.problems.append(Problem("warning", "duplicate_time", f"{len(dup)} sample(s) repeat the previous "
+                                  f"timestamp (first {t[i]:.6g} s); the repeats are dropped", file=m.file,
+                                  channel="time_s", row=int(m.rows[i]), row_kind=m.row_kind))
+        keep = np.ones(len(t), bool)
+        keep[dup + 1] = False
+        m.time_s = t[keep]
+        m.rows = m.rows[keep]
+        m.columns = {k: v[keep] for k, v in m.columns.items()}
+    if len(m.time_s) < 2:
+        raise error("no_data", f"only {len(m.time_s)} sample(s)", file=m.file)
+    return m
+
+
+def check_gaps(m: MappedFile) -> None:
+    """Report NaN gaps per channel (count, longest, where). Values stay NaN: nothing is filled."""
+    for name, v in m.columns.items():
+        nan = np.isnan(v)
+        if not nan.any():
+            continue
+        if nan.all():
+            m.problems.append(Problem("warning", "empty_channel", "channel has no valid sample", file=m.file,
+                                      channel=name))
+            continue
+        edges = np.diff(np.concatenate([[0], nan.astype(np.int8), [0]]))
+        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+        lengths = ends - starts + 1
+        k = int(np.argmax(lengths))
+        a, b = int(starts[k]), int(ends[k])
+        where = ", ".join(f"{m.row_kind}s {int(m.rows[s])}-{int(m.rows[e])}" for s, e in
+                          list(zip(starts, ends))[:MAX_GAPS_LISTED])
+        more = f" and {len(starts) - MAX_GAPS_LISTED} more" if len(starts) > MAX_GAPS_LISTED else ""
+        m.problems.append(Problem(
+            "warning", "nan_gap",
+            f"{int(nan.sum())} missing sample(s) in {len(starts)} gap(s) ({where}{more}); longest "
+            f"{lengths[k]} samples, {m.time_s[a]:.6g}-{m.time_s[b]:.6g} s; left as NaN",
+            file=m.file, channel=name, row=int(m.rows[a]), row_kind=m.row_kind))
+
+
+def check_ranges(m: MappedFile) -> None:
+    """Plausibility of values whose scale a wrong unit gives away."""
+    for name in ("soc", "throttle"):
+        v = m.columns.get(name)
+        if v is not None and np.nanmax(v, initial=-np.inf) > 1.5:
+            i = int(np.nanargmax(v))
+            m.problems.append(Problem("warning", "out_of_range", f"{name} reaches {np.nanmax(v):.4g}, above 1: "
+                                      "is it in percent without a '%' unit?", file=m.file, channel=name,
+                                      row=int(m.rows[i]), row_kind=m.row_kind))
+
+
+def check_required(columns: dict, kind: str, corners, files: list[str]) -> list[Problem]:
+    """Errors for required channels the run lacks (naming the files searched)."""
+    out = []
+    have = set(columns) | {"time_s"}
+    for name in required_channels(kind, tuple(corners)):
+        if name not in have:
+            out.append(Problem("error", "missing_channel", f"required {kind} channel missing (searched "
+                               f"{', '.join(files)}; map it in the logger profile)", file=", ".join(files),
+                               channel=name))
+    if kind == "track" and "distance_m" not in have and not {"gps_lat_deg", "gps_lon_deg"} <= have:
+        out.append(Problem("error", "missing_channel", "a track run needs distance_m or gps_lat_deg/gps_lon_deg",
+                           file=", ".join(files), channel="distance_m"))
+    return out
+
+
+__all__ = ["check_time", "check_gaps", "check_ranges", "check_required", "REQUIRED_TRACK_PER_CORNER"]
