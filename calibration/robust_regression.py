@@ -2,12 +2,13 @@
 
 Model ``y = X β + e``. β minimises Σ huber((y − Xβ)/s, k) subject to optional bounds and linear
 inequalities ``A_ge β ≥ b_ge``; ``s`` is a robust residual scale (1.4826 · MAD), re-estimated once
-after a first solve. Covariance (Huber 1981, eq. 7.6.5, the "H1" form)::
+after a first solve. Covariance: the M-estimator sandwich (Huber 1967; White's
+heteroscedasticity-consistent form)::
 
-    Cov(β) = K² · s² · [Σ ψ(r/s)² / (n − p)] / [mean ψ'(r/s)]² · (XᵀX)⁻¹,
-    K = 1 + (p/n) · (1 − m)/m,  m = mean ψ'
+    Cov(β) = s² · A⁻¹ B A⁻¹ · n/(n − p),   A = Xᵀ diag(ψ'(r/s)) X,   B = Xᵀ diag(ψ(r/s)²) X
 
-where ψ is the Huber score (clip at ±k). For time-ordered samples the covariance is inflated by
+where ψ is the Huber score (clip at ±k), so noise that grows with the operating point (torque
+noise × speed in a power balance) does not give over-confident intervals. For time-ordered samples the covariance is inflated by
 the AR(1) factor (1 + ρ₁)/(1 − ρ₁) with ρ₁ the lag-1 autocorrelation of the residuals (clipped to
 [0, 0.99]), so serially correlated residuals do not give over-confident intervals.
 """
@@ -141,10 +142,9 @@ def huber_regression(X: np.ndarray, y: np.ndarray, *, lower: np.ndarray | None =
         dpsi = (np.abs(u) <= k).astype(float)
     else:
         psi, dpsi = u, np.ones_like(u)
-    m = max(float(dpsi.mean()), 1.0 / n)
-    kk = 1.0 + (p / n) * (1.0 - m) / m
-    xtx_inv = np.linalg.pinv(Xs.T @ Xs)
-    cov_s = kk**2 * s**2 * (float(psi @ psi) / (n - p)) / m**2 * xtx_inv
+    a_inv = np.linalg.pinv((Xs * dpsi[:, None]).T @ Xs)
+    meat = (Xs * (psi**2)[:, None]).T @ Xs * (n / (n - p))
+    cov_s = s**2 * a_inv @ meat @ a_inv
     rho = 0.0
     if time_ordered:
         rho = float(np.clip(lag1_autocorrelation(psi), 0.0, 0.99))

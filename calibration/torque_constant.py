@@ -202,5 +202,5 @@ def fit_torque_constant(runs: Any, *, meta: dict | None = None,
                      std_error=se, ci=t_interval(kt, se, fit.dof, ci_level),
                      residual_rms=float(np.sqrt(np.mean(fit.residuals**2))),
                      n_samples=n_used, mask=mask, residuals=fit.residuals,
-                     method="Huber M-estimator covariance (H1) with AR(1) inflation; Student-t CI",
+                     method="Huber M-estimator sandwich covariance with AR(1) inflation; Student-t CI",
                      diagnostics=diag, y_model=y_model, **common)

@@ -1,0 +1,161 @@
+"""Motor (+ controller) losses from the DC-vs-mechanical power balance of shaft dyno runs.
+
+The guide's loss model, Loss = I²·R_phase + V_backEMF·I0 with V_backEMF = Ke·ω, plus a constant
+inverter/auxiliary loss P0::
+
+    P_dc − T_shaft·ω = R · I² + (Ke·I0) · ω + P0          (linear least squares, Huber loss)
+
+with P_dc = V_dc · I_dc, I the RMS phase current (R is the lumped resistance of the simulator's
+contract: copper loss = I_rms² · R), ω [rad/s]. I0 = (Ke·I0)/Ke with Ke given, or Ke = Kt from a
+Kt fit (the lumped power balance T·ω = Ke·ω·I makes Ke [V·s/rad] = Kt [Nm/A]); Kt's relative
+error is then added in quadrature. Shaft friction appears here as speed loss (it is part of
+P_dc − T_shaft·ω), so I0 includes it.
+
+Samples: steady (``runs.steady_mask``), motoring (T·ω > ``min_mech_power_w``), shaft runs only
+(a wheel-hub torque includes the transmission loss). ``not_observed`` when the DC channels are
+missing, or for R / I0 when the current / speed does not vary enough; ``not_identifiable`` on a
+bound (R, I0 ≥ 0) or |corr| > ``max_correlation`` with another coefficient.
+Uncertainty: Huber M-estimator covariance with AR(1) inflation; Student-t CI.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from calibration.identifiability import max_abs_correlation, residual_structure
+from calibration.results import FitResult, FitStatus, not_observed, t_interval
+from calibration.robust_regression import huber_regression
+from calibration.runs import RPM_TO_RADPS, as_runs, column, require, steady_mask
+
+_COLS = ["time_s", "motor_speed_rpm", "shaft_torque_nm", "phase_current_a", "dc_voltage_v",
+         "dc_current_a"]
+
+
+@dataclass(frozen=True)
+class MotorLossFit:
+    phase_resistance: FitResult  # Ω, copper loss = I_rms² · R
+    no_load_current: FitResult  # A, speed loss = Ke · ω · I0
+    inverter_loss_w: float
+    speed_loss_w_per_radps: float
+
+    def plot(self, ax=None):
+        """Measured loss vs the fitted loss model (the shared scatter of both results)."""
+        return self.phase_resistance.plot(ax)
+
+
+def fit_motor_losses(runs: Any, *, ke_v_per_radps: float | None = None,
+                     kt: FitResult | float | None = None, fit_inverter_loss: bool = True,
+                     min_mech_power_w: float = 200.0, min_current_span_a: float = 50.0,
+                     min_speed_span_radps: float = 100.0, min_samples: int = 100,
+                     max_correlation: float = 0.995, ci_level: float = 0.95,
+                     prefix: str = "motor.", **steady_kw: Any) -> MotorLossFit:
+    """Fit R [Ω] and I0 [A] from the power balance (module docstring)."""
+    all_runs = as_runs(runs)
+    n_rows = sum(len(r.data) for r in all_runs)
+    r_name, i_name = prefix + "phase_resistance_ohm", prefix + "no_load_current_a"
+
+    def both_not_observed(why: str, **kw: Any) -> MotorLossFit:
+        return MotorLossFit(not_observed(r_name, "ohm", why, n_rows=n_rows, **kw),
+                            not_observed(i_name, "A", why, n_rows=n_rows, **kw), math.nan, math.nan)
+
+    ys, i2s, ws, masks = [], [], [], []
+    for run in all_runs:
+        df = run.data
+        n = len(df)
+        if run.measured_at != "shaft" or require(df, _COLS):
+            masks.append(np.zeros(n, bool))
+            for lst in (ys, i2s, ws):
+                lst.append(np.full(n, np.nan))
+            continue
+        t = column(df, "time_s")
+        w = column(df, "motor_speed_rpm") * RPM_TO_RADPS
+        i = column(df, "phase_current_a")
+        p_mech = column(df, "shaft_torque_nm") * w
+        p_dc = column(df, "dc_voltage_v") * column(df, "dc_current_a")
+        ok, _ = steady_mask(t, i, w, **steady_kw)
+        ok &= (p_mech > min_mech_power_w) & np.isfinite(p_dc) & np.isfinite(p_mech)
+        masks.append(ok); ys.append(p_dc - p_mech); i2s.append(i**2); ws.append(w)
+    mask = np.concatenate(masks) if masks else np.zeros(0, bool)
+    if mask.sum() < min_samples:
+        return both_not_observed(
+            f"only {int(mask.sum())} steady motoring samples with DC power from shaft runs "
+            f"(need {min_samples}; wheel-hub runs and runs without {_COLS} are not used)")
+    y_all, i2_all, w_all = np.concatenate(ys), np.concatenate(i2s), np.concatenate(ws)
+    y, i2, w = y_all[mask], i2_all[mask], w_all[mask]
+    i_span = float(np.ptp(np.sqrt(i2)))
+    w_span = float(np.ptp(w))
+    cols, names = [], []
+    if i_span >= min_current_span_a:
+        cols.append(i2); names.append("r")
+    if w_span >= min_speed_span_radps:
+        cols.append(w); names.append("c")
+    if fit_inverter_loss:
+        cols.append(np.ones(y.size)); names.append("p0")
+    common = dict(x=np.sqrt(i2_all), y=y_all, xlabel="phase current [A RMS]",
+                  ylabel="P_dc − T·ω [W]", ci_level=ci_level)
+    if not {"r", "c"} & set(names):
+        return both_not_observed(f"current span {i_span:.0f} A < {min_current_span_a} A and speed "
+                                 f"span {w_span:.0f} rad/s < {min_speed_span_radps} rad/s",
+                                 **common)
+    X = np.column_stack(cols)
+    lower = np.array([0.0 if nm in ("r", "c") else -np.inf for nm in names])
+    fit = huber_regression(X, y, lower=lower)
+    beta = dict(zip(names, fit.beta))
+    se = dict(zip(names, fit.std_errors))
+    y_model = np.zeros(y_all.size)
+    for nm, col in (("r", i2_all), ("c", w_all)):
+        if nm in beta:
+            y_model += beta[nm] * col
+    y_model += beta.get("p0", 0.0)
+    sc = residual_structure(fit.residuals, np.sqrt(i2), y_model[mask])
+    diag = {"coefficients": beta, "std_errors": se, "solver": fit.solver, "ar1": fit.ar1,
+            "structure": sc, "current_span_a": i_span, "speed_span_radps": w_span}
+    method = "Huber regression of the power balance; M-estimator covariance, AR(1); Student-t CI"
+    rms = float(np.sqrt(np.mean(fit.residuals**2)))
+
+    def result(nm: str, name: str, unit: str, value: float, std: float, span_why: str) -> FitResult:
+        if nm not in beta:
+            return not_observed(name, unit, span_why, n_rows=n_rows, diagnostics=diag, **common)
+        k = names.index(nm)
+        problems = []
+        if fit.at_lower[k]:
+            problems.append(f"on its bound 0")
+        corr, j = max_abs_correlation(fit.correlation, k)
+        if corr > max_correlation:
+            problems.append(f"|corr| with {names[j]} = {corr:.4f} > {max_correlation}")
+        if sc.flagged:
+            problems.append(sc.describe("W"))
+        return FitResult(name=name, value=value, unit=unit,
+                         status=FitStatus.NOT_IDENTIFIABLE if problems else FitStatus.OK,
+                         reason="; ".join(problems), std_error=std,
+                         ci=t_interval(value, std, fit.dof, ci_level), residual_rms=rms,
+                         n_samples=int(mask.sum()), mask=mask, residuals=fit.residuals,
+                         method=method, diagnostics=diag, y_model=y_model, **common)
+
+    r_res = result("r", r_name, "ohm", float(beta.get("r", math.nan)), float(se.get("r", math.nan)),
+                   f"current span {i_span:.0f} A < {min_current_span_a} A")
+    # I0 needs Ke
+    ke, ke_rel, ke_src = ke_v_per_radps, 0.0, "given"
+    if ke is None and kt is not None:
+        if isinstance(kt, FitResult):
+            if kt.ok:
+                ke, ke_rel, ke_src = float(kt.value), float(kt.std_error / kt.value), f"Ke = Kt ({kt.name})"
+        else:
+            ke, ke_src = float(kt), "Ke = Kt (given)"
+    diag["ke_source"] = ke_src
+    if ke is None or not ke > 0:
+        i0_res = not_observed(i_name, "A", "Ke unknown (give ke_v_per_radps or an ok Kt fit): only "
+                              f"Ke·I0 = {beta.get('c', math.nan):.4g} W/(rad/s) is identified",
+                              n_rows=n_rows, diagnostics=diag, **common)
+    else:
+        c, c_se = float(beta.get("c", math.nan)), float(se.get("c", math.nan))
+        i0 = c / ke
+        i0_se = abs(i0) * math.hypot(c_se / c if c else math.inf, ke_rel) if c else c_se / ke
+        i0_res = result("c", i_name, "A", i0, i0_se,
+                        f"speed span {w_span:.0f} rad/s < {min_speed_span_radps} rad/s")
+    return MotorLossFit(r_res, i0_res, float(beta.get("p0", math.nan)),
+                        float(beta.get("c", math.nan)))

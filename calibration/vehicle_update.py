@@ -1,0 +1,87 @@
+"""Fit results → dotted-path overrides of the vehicle parameter set, plus provenance.
+
+Only fits with status ``ok`` become overrides; every fit (ok or not) gets a provenance record
+(value, ci, residual_rms, n_samples, status, reason, method). Keys are the parameter names of
+the simulator contract (``models.params``), e.g. ``rear.motor.kt_nm_per_a``; an unknown key is
+an error, so a typo cannot silently leave the design value in place.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from calibration.results import FitResult
+
+_AXLE_FIELDS = ("gear_ratio", "transmission_efficiency", "motor.kt_nm_per_a",
+                "motor.phase_current_limit_a", "motor.continuous_current_a",
+                "motor.phase_resistance_ohm", "motor.no_load_current_a", "motor.ke_v_per_radps")
+VEHICLE_PARAMETERS: frozenset[str] = frozenset(
+    [f"{axle}.{f}" for axle in ("front", "rear") for f in _AXLE_FIELDS]
+    + ["accumulator.cell_resistance_ohm", "accumulator.cells_series",
+       "accumulator.cells_parallel", "regen_enabled"])
+_BOOL = {"regen_enabled"}
+_INT = {"accumulator.cells_series", "accumulator.cells_parallel"}
+
+
+@dataclass(frozen=True)
+class VehicleUpdate:
+    overrides: dict[str, float | int | bool]
+    provenance: dict[str, dict[str, Any]]
+
+    def hydra_overrides(self, prefix: str = "vehicle.") -> list[str]:
+        """``["vehicle.rear.motor.kt_nm_per_a=0.175", ...]`` (sorted) for a Hydra command line."""
+        out = []
+        for k in sorted(self.overrides):
+            v = self.overrides[k]
+            out.append(f"{prefix}{k}={str(v).lower() if isinstance(v, bool) else repr(v)}")
+        return out
+
+
+def cell_resistance_from_pack(pack: FitResult, *, cells_series: int, cells_parallel: int,
+                              name: str = "accumulator.cell_resistance_ohm") -> FitResult:
+    """Cell R [Ω] = pack R × cells_parallel / cells_series, with std error and CI scaled alike."""
+    if cells_series <= 0 or cells_parallel <= 0:
+        raise ValueError("cells_series and cells_parallel must be positive")
+    k = cells_parallel / cells_series
+    return pack.replace(name=name, value=pack.value * k, std_error=pack.std_error * k,
+                        ci=(pack.ci[0] * k, pack.ci[1] * k), residual_rms=pack.residual_rms,
+                        diagnostics={**pack.diagnostics, "pack_resistance_ohm": pack.value,
+                                     "cells_series": cells_series,
+                                     "cells_parallel": cells_parallel})
+
+
+def vehicle_overrides(fits: Mapping[str, FitResult],
+                      extra: Mapping[str, FitResult] | None = None) -> VehicleUpdate:
+    """Overrides for ok fits in ``fits`` (keyed by vehicle parameter) and provenance for all.
+
+    ``extra`` holds fits that are not vehicle parameters (pulse curve, pack R before the cell
+    conversion, efficiency map, dyno-vs-track comparisons…): provenance only.
+    """
+    unknown = sorted(set(fits) - VEHICLE_PARAMETERS)
+    if unknown:
+        raise KeyError(f"not vehicle parameters: {unknown} (known: {sorted(VEHICLE_PARAMETERS)})")
+    overrides: dict[str, float | int | bool] = {}
+    provenance: dict[str, dict[str, Any]] = {}
+    for key, fit in fits.items():
+        rec = fit.to_record()
+        rec["applied"] = False
+        if fit.ok:
+            if key in _BOOL:
+                val: float | int | bool = bool(fit.value)
+            elif key in _INT:
+                val = int(round(float(fit.value)))
+            else:
+                val = float(fit.value)
+                if not math.isfinite(val):
+                    raise ValueError(f"{key}: status ok with non-finite value {val}")
+            overrides[key] = val
+            rec["applied"] = True
+        provenance[key] = rec
+    for key, fit in (extra or {}).items():
+        if key in provenance:
+            raise KeyError(f"{key} given both as a vehicle fit and as an extra")
+        provenance[key] = {**fit.to_record(), "applied": False}
+    return VehicleUpdate(overrides, provenance)
