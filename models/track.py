@@ -518,7 +518,8 @@ def from_xy(x_m, y_m, *, closed: bool, ds_m: float = 0.5, name: str = "xy", z_m=
             meta=None) -> Track:
     """Track from centreline points [m] (x east, y north), smoothed and resampled every ``ds_m``.
 
-    Cubic (periodic if ``closed``) smoothing spline with ``S = N·σ²``, ``σ = position_noise_m``;
+    Cubic (periodic if ``closed``) smoothing spline with ``S = N·σ²``, ``σ = position_noise_m``
+    (0 = interpolating; for noisy data a σ somewhat above the true noise gives smoother κ);
     arc length from the spline (dense sampling), curvature from its derivatives; optional ``z_m``
     gives the grade ``θ = atan(dz/ds)``. For a closed lap the last point may repeat the first; else
     the closing gap must be ≲ 5 typical spacings. ``rows`` maps point index → file row/line for the
@@ -679,12 +680,15 @@ def enu_to_lla(e_m, n_m, u_m, lat0_deg, lon0_deg, alt0_m=0.0):
 
 
 def from_gps(lat_deg, lon_deg, *, closed: bool, alt_m=None, ds_m: float = 0.5, name: str = "gps",
-             position_noise_m: float = 0.5, min_spacing_m: float = 1.0, smooth_window_m: float = 0.0,
+             position_noise_m: float = 0.3, smooth_window_m: float = 10.0, min_spacing_m: float = 0.5,
              source: str = "", licence: str = "", meta=None) -> Track:
     """Track from GPS latitude/longitude [deg] (and altitude [m] → grade) via a local ENU projection.
 
     The points are thinned to ≥ ``min_spacing_m`` of path between kept points (removes stationary
-    jitter), then passed to :func:`from_xy` with ``position_noise_m`` (GPS noise σ [m]).
+    jitter), then passed to :func:`from_xy`: smoothing spline with ``position_noise_m`` [m] (set it at
+    or a little above the receiver's noise σ) and Savitzky–Golay on κ over ``smooth_window_m`` [m].
+    κ is a second derivative of position: with σ = 0.3 m GPS every 1 m the defaults leave ~20 % noise
+    on κ of a 40 m circle and blunt a 7 m hairpin's peak; RTK-grade GPS (σ ≈ 0.02 m) needs far less.
     """
     lat = np.asarray(lat_deg, float).ravel()
     lon = np.asarray(lon_deg, float).ravel()

@@ -6,8 +6,9 @@ At each step the quasi-steady-state longitudinal load transfer is solved as a = 
 Step 2) by secant iteration from an extrapolated guess, to |F(a)/m - a| <= tol (1e-6 m/s^2 moves
 the 75 m finish by micrometres), at most ``max_iter`` evaluations; a step that does not converge is
 counted and reported, never looped on.
-The pack voltage that limits the motors' back-EMF speed is the previous step's terminal voltage
-(voltage sag under load), the same one-step lag the guide uses for v.
+The pack's terminal voltage (sag under load, V = OCV - I R) limits the motors' back-EMF speed and
+itself depends on the current they draw: each step solves the two together (false position on V, to
+0.02 V), so the car settles on its no-load speed instead of chattering around it.
 """
 
 from __future__ import annotations
@@ -87,8 +88,21 @@ def _solve_accel(p, model, v, kappa, v_dc, limit_elec, a_guess, tol, max_iter, w
     return f1, max_iter, False, k
 
 
+@njit(cache=True, inline="always")
+def _step_at_voltage(p, model, v, v_dc, ocv, limit_elec, guess, tol, max_iter, w):
+    """Forces at DC voltage v_dc; returns (a, its, ok, k, pack current, terminal voltage)."""
+    a, its, ok, k = _solve_accel(p, model, v, 0.0, v_dc, limit_elec, guess, tol, max_iter, w)
+    for t in range(4):
+        w[FX, t] *= k
+    p_dc = motor_states(p, v, 0.0, w)
+    cur = current_for_power_a(ocv, p.r_pack, p_dc)
+    if math.isnan(cur):
+        cur = ocv / (2.0 * p.r_pack)
+    return a, its, ok, k, cur, ocv - cur * p.r_pack
+
+
 @njit(cache=True)
-def accel_kernel(p, model, dt, distance_m, tol, max_iter, out):
+def accel_kernel(p, model, dt, distance_m, tol, max_iter, v_tol, v_iter, out):
     """Integrate from rest to distance_m; fills rows of out, returns (rows, nonconverged)."""
     n_max = out.shape[0]
     w = np.zeros((N_WORK_ROWS, 4))
@@ -109,14 +123,53 @@ def accel_kernel(p, model, dt, distance_m, tol, max_iter, out):
                 limit_elec = min(limit_elec, p.pl_w)
         guess = 2.0 * a - a_prev if i > 1 else a
         a_prev = a
-        a, its, ok, k = _solve_accel(p, model, v, 0.0, v_dc, limit_elec, guess, tol, max_iter, w)
+        cur = 0.0
+        if elec:
+            # h(V) = V - V_term(I(V)) increases with V: try the last voltage, then Illinois
+            # false position inside [OCV / 2, OCV] (the pack cannot sit below OCV / 2)
+            vm = v_dc
+            a, its, ok, k, cur, vt = _step_at_voltage(p, model, v, vm, ocv, limit_elec, guess,
+                                                      tol, max_iter, w)
+            hm = vm - vt
+            lo, hi = 0.5 * ocv, ocv
+            h_lo, h_hi = 0.0, 0.0
+            have_lo, have_hi = False, False
+            side = 0
+            for _ in range(v_iter):
+                if abs(hm) <= v_tol:
+                    break
+                if hm > 0.0:
+                    hi, h_hi, have_hi = vm, hm, True
+                    if side == 1:
+                        h_lo *= 0.5
+                    side = 1
+                else:
+                    lo, h_lo, have_lo = vm, hm, True
+                    if side == -1:
+                        h_hi *= 0.5
+                    side = -1
+                if have_lo and have_hi:
+                    vm = hi - h_hi * (hi - lo) / (h_hi - h_lo)
+                else:
+                    vm = min(max(vt, lo), hi)  # plain substitution until bracketed
+                a, its, ok, k, cur, vt = _step_at_voltage(p, model, v, vm, ocv, limit_elec,
+                                                          guess, tol, max_iter, w)
+                hm = vm - vt
+            v_dc = vm
+        else:
+            a, its, ok, k = _solve_accel(p, model, v, 0.0, v_dc, limit_elec, guess, tol,
+                                         max_iter, w)
+            for t in range(4):
+                w[FX, t] *= k
         if not ok:
             bad += 1
         for t in range(4):
-            w[FX, t] *= k
             if k < 1.0 - 1e-12 and w[LIMIT, t] < 3.0:
                 w[LIMIT, t] = LIM_POWER
-        p_dc = motor_states(p, v, 0.0, w) if elec else 0.0
+        p_dc = 0.0
+        if elec:
+            for t in range(4):
+                p_dc += w[P_DC, t]
         fz_total = 0.0
         p_mech = 0.0
         p_loss = 0.0
@@ -124,11 +177,6 @@ def accel_kernel(p, model, dt, distance_m, tol, max_iter, out):
             fz_total += w[FZ, t]
             p_mech += w[FX, t] * v
             p_loss += w[P_LOSS, t]
-        cur = 0.0
-        if elec:
-            cur = current_for_power_a(ocv, p.r_pack, p_dc)
-            if math.isnan(cur):
-                cur = ocv / (2.0 * p.r_pack)
         row = out[i]
         row[0] = i * dt
         row[1] = x
@@ -164,7 +212,7 @@ def accel_kernel(p, model, dt, distance_m, tol, max_iter, out):
         if elec:
             soc -= cur * dt / p.capacity_c
             ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc)
-            v_dc = ocv - cur * p.r_pack
+            v_dc = ocv - cur * p.r_pack  # start of the next step's voltage iteration
         v = v + a * dt
         x = x + v * dt
     return n_max, bad
@@ -208,7 +256,7 @@ def run_accel(vehicle: Vehicle, distance_m: float = 75.0, dt_s: float = 1e-3,
     n_max = int(math.ceil(max_time_s / dt_s)) + 2
     out = np.empty((n_max, N_COLS))
     rows, bad = accel_kernel(p, MODEL_CODES[model], float(dt_s), float(distance_m),
-                             float(tol_mps2), int(max_iter), out)
+                             float(tol_mps2), int(max_iter), 0.02, 20, out)
     out = out[:rows]
     x = out[:, 1]
     if x[-1] < distance_m:
