@@ -10,11 +10,16 @@ Exclusion rules (all stated in ``diagnostics["rules"]``):
 
 * transient: ``calibration.runs.steady_mask`` (|dI/dt| > 200 A/s or |dω/dt| > 50 rad/s², widened by
   0.05 s);
-* saturation, commanded > delivered: ``torque_cmd_nm / kt_design − I > max(5 A, 2 % · I_req)``
+* saturation, commanded > delivered: ``torque_cmd_nm / kt_design − Ī > max(5 A, 2 % · I_req)``
+  with Ī the 0.1 s moving average of the current
   (needs ``torque_cmd_nm`` and ``kt_design_nm_per_a``);
-* saturation, plateau: when the current spends ≥ 0.2 s within ``saturation_margin_a`` of its
-  99.5th percentile, samples above ``plateau − saturation_margin_a`` are excluded;
+* saturation, plateau (only when there is no torque command to compare with): when the current
+  spends ≥ 0.2 s within ``saturation_margin_a`` of its 99.5th percentile, samples above
+  ``plateau − saturation_margin_a`` are excluded;
 * ``|I| < min_current_a`` and, if given, ``I > max_current_a``.
+
+Errors in the regressor: the slope is divided by the attenuation var(I)/(var(I) + σ_I²), σ_I
+the current noise from successive differences of the used samples (``eiv_correction``).
 
 Uncertainty: Huber M-estimator covariance with AR(1) inflation (robust_regression docstring);
 CI two-sided Student t at ``ci_level``. For converted wheel runs the relative std error of η is
@@ -27,6 +32,7 @@ import math
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from calibration.identifiability import max_abs_correlation, residual_structure
 from calibration.results import FitResult, FitStatus, not_observed, t_interval
@@ -65,12 +71,18 @@ def saturation_mask(run: DynoRun, *, kt_design_nm_per_a: float | None, margin_a:
     if kt_design_nm_per_a and "torque_cmd_nm" in df.columns and df["torque_cmd_nm"].notna().any():
         cmd = np.nan_to_num(column(df, "torque_cmd_nm"), nan=0.0)
         i_req = cmd / kt_design_nm_per_a
-        sat |= (i_req - i) > np.maximum(margin_a, rel_margin * np.abs(i_req))
+        # decide on the 0.1 s moving average: selecting on the noisy current itself would keep
+        # the samples with positive current noise near the limit and bias Kt low
+        dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+        i_s = pd.Series(i).rolling(max(1, int(round(0.1 / dt))), center=True,
+                                   min_periods=1).mean().to_numpy()
+        sat |= (i_req - i_s) > np.maximum(margin_a, rel_margin * np.abs(i_req))
         info["commanded_rule"] = True
-    lvl = plateau_level(t, i, margin_a=margin_a, min_plateau_s=min_plateau_s)
-    if lvl is not None and lvl > margin_a:
-        sat |= i >= lvl - margin_a
-        info["plateau_a"] = lvl
+    if not info["commanded_rule"]:  # no command to compare with: fall back to the plateau
+        lvl = plateau_level(t, i, margin_a=margin_a, min_plateau_s=min_plateau_s)
+        if lvl is not None and lvl > margin_a:
+            sat |= i >= lvl - margin_a
+            info["plateau_a"] = lvl
     return sat, info
 
 
@@ -82,7 +94,8 @@ def fit_torque_constant(runs: Any, *, meta: dict | None = None,
                         settle_s: float = 0.05, min_samples: int = 50,
                         min_current_span_a: float = 20.0, kt_bounds: tuple[float, float] = (0.0, 5.0),
                         max_correlation: float = 0.995, max_relative_se: float = 0.05,
-                        ci_level: float = 0.95, name: str = "motor.kt_nm_per_a") -> FitResult:
+                        eiv_correction: bool = True, ci_level: float = 0.95,
+                        name: str = "motor.kt_nm_per_a") -> FitResult:
     """Fit Kt [Nm/A] by ``T_shaft = Kt · I + T0`` (Huber loss) over steady, unsaturated samples.
 
     ``runs``: a DataFrame (with ``meta``), a :class:`DynoRun` or a sequence of them (one motor).
@@ -160,11 +173,35 @@ def fit_torque_constant(runs: Any, *, meta: dict | None = None,
     fit = huber_regression(X, y[mask], lower=np.array(lower), upper=np.array(upper))
     kt = float(fit.beta[0])
     se = float(fit.std_errors[0])
+    # errors in the regressor: the current sensor noise σ_I (from successive differences of the
+    # used samples, 1.4826·MAD(ΔI)/√2) attenuates the slope by var(I)/(var(I)+σ_I²); undo it
+    # (method of moments) and scale the std error alike
+    lam = 1.0
+    if eiv_correction and fit_offset:
+        idx = np.flatnonzero(mask)
+        pairs = np.diff(idx) == 1
+        di = np.diff(x[idx])[pairs]
+        sig_i = 1.4826 * float(np.median(np.abs(di - np.median(di)))) / math.sqrt(2) \
+            if di.size > 10 else 0.0
+        var_i = float(np.var(x[mask]))
+        if var_i > 2 * sig_i**2:
+            lam = var_i / (var_i - sig_i**2)
+        diag_eiv = {"current_noise_a": sig_i, "attenuation_correction": lam}
+    else:
+        diag_eiv = {"current_noise_a": math.nan, "attenuation_correction": 1.0}
+    if lam != 1.0:
+        mean_i = float(np.mean(x[mask]))
+        fit_beta1 = float(fit.beta[1]) + (kt - kt * lam) * mean_i
+        kt, se = kt * lam, se * lam
+    else:
+        fit_beta1 = float(fit.beta[1]) if fit_offset else 0.0
     rel_e = float(np.mean(rel_eta[mask]))
     if rel_e > 0:
         se = math.hypot(se, kt * rel_e)
-    y_model = kt * x + (fit.beta[1] if fit_offset else 0.0)
-    diag.update({"offset_nm": float(fit.beta[1]) if fit_offset else 0.0,
+    y_model = kt * x + fit_beta1
+    residuals = y[mask] - y_model[mask]
+    diag.update(diag_eiv)
+    diag.update({"offset_nm": fit_beta1,
                  "offset_std_nm": float(fit.std_errors[1]) if fit_offset else 0.0,
                  "solver": fit.solver, "huber_scale_nm": fit.scale, "ar1": fit.ar1,
                  "outlier_fraction": float(1 - fit.inliers.mean())})
@@ -190,7 +227,7 @@ def fit_torque_constant(runs: Any, *, meta: dict | None = None,
         problems.append(f"current span of used samples {span:.1f} A < {min_current_span_a} A")
     if kt > 0 and se / kt > max_relative_se:
         problems.append(f"relative std error {se / kt:.1%} > {max_relative_se:.0%}")
-    sc = residual_structure(fit.residuals, x[mask], y_model[mask])
+    sc = residual_structure(residuals, x[mask], y_model[mask])
     diag["structure"] = sc
     if sc.flagged:
         problems.append(sc.describe("Nm"))
@@ -200,7 +237,7 @@ def fit_torque_constant(runs: Any, *, meta: dict | None = None,
     value = math.nan if diag.get("kt_times_eta_nm_per_a") is not None else kt
     return FitResult(name=name, value=value, unit=UNIT, status=status, reason=reason,
                      std_error=se, ci=t_interval(kt, se, fit.dof, ci_level),
-                     residual_rms=float(np.sqrt(np.mean(fit.residuals**2))),
-                     n_samples=n_used, mask=mask, residuals=fit.residuals,
+                     residual_rms=float(np.sqrt(np.mean(residuals**2))),
+                     n_samples=n_used, mask=mask, residuals=residuals,
                      method="Huber M-estimator sandwich covariance with AR(1) inflation; Student-t CI",
                      diagnostics=diag, y_model=y_model, **common)
