@@ -452,7 +452,7 @@ def test_error_curvature_in_wrong_units(tmp_path):
     # x/y in kilometres: radii of millimetres
     nr = np.loadtxt(ROOT / "data/tracks/norisring/Norisring.csv", delimiter=",", comments="#")
     p = write_csv(tmp_path / "km.csv", "x_m,y_m", np.round(nr[:, :2] / 1000.0, 9))
-    with pytest.raises(TrackError, match=r"km\.csv: centreline length 2\.29 m is implausible.*metres"):
+    with pytest.raises(TrackError, match=r"km\.csv: centreline length 2\.296 m is implausible.*metres"):
         load_track(p, closed=True)
 
 
