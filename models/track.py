@@ -401,6 +401,27 @@ class Track:
                        x_m=np.interp(grid, src, xe), y_m=np.interp(grid, src, ye),
                        heading_rad=np.interp(grid, src, he))
 
+    def repeat(self, n_laps: int, name: str | None = None) -> "Track":
+        """Open track of ``n_laps`` consecutive laps of this closed lap (e.g. endurance: 22 km).
+
+        Grid ``n_laps·n + 1`` points (the finish line repeats the start), heading unwrapped
+        (+2π per lap), x/y repeated.
+        """
+        if not self.closed:
+            raise TrackError(f"{_where(self.source or self.name)}repeat() needs a closed lap")
+        n_laps = int(n_laps)
+        if n_laps < 1:
+            raise TrackError(f"n_laps must be ≥ 1, got {n_laps}")
+        idx = np.append(np.tile(np.arange(self.n), n_laps), 0)
+        lap = np.append(np.repeat(np.arange(n_laps), self.n), n_laps)
+        turn = self.heading_change_rad()
+        return Track(name=name or f"{self.name}_x{n_laps}",
+                     distance_m=self.ds_m * np.arange(len(idx)),
+                     curvature_1pm=self.curvature_1pm[idx], closed=False,
+                     grade_rad=self.grade_rad[idx], x_m=self.x_m[idx], y_m=self.y_m[idx],
+                     heading_rad=self.heading_rad[idx] + turn * lap, source=self.source,
+                     licence=self.licence, meta={**self.meta, "laps": n_laps, "lap_length_m": self.length_m})
+
     def reversed(self) -> "Track":
         """The track driven the other way round (κ changes sign, grade changes sign)."""
         if self.closed:
@@ -620,7 +641,7 @@ def from_xy(x_m, y_m, *, closed: bool, ds_m: float = 0.5, name: str = "xy", z_m=
             f"radius ≥ {MIN_PLAUSIBLE_RADIUS_M:g} m; are x_m/y_m in metres, or is the data noisy "
             "(set position_noise_m)?")
     return _finish(name, grid, ds, kappa, closed, grade=grade, x=xg, y=yg,
-                   heading=None if smooth_window_m else heading, source=source, licence=licence,
+                   heading=heading, source=source, licence=licence,
                    smooth_window_m=smooth_window_m, meta=meta)
 
 

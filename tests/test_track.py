@@ -500,3 +500,48 @@ def test_error_implausible_radius_from_xy_names_line(tmp_path):
     with pytest.raises(TrackError, match=r"uturn\.csv: centreline curvature reaches .*radius .* near line 5\d.*"
                                          r"radius ≥ 3 m"):
         load_track(p, closed=False)
+
+
+def test_repeat_laps_for_endurance():
+    ax = load_track("fsae_autocross")
+    endu = ax.repeat(22)
+    assert not endu.closed and endu.length_m == pytest.approx(22 * ax.length_m)
+    assert endu.heading_change_rad() == pytest.approx(22 * 2 * np.pi, rel=1e-9)
+    i = ax.n * 5 + 100
+    assert endu.curvature_1pm[i] == ax.curvature_1pm[100]
+    assert np.hypot(endu.x_m[-1] - ax.x_m[0], endu.y_m[-1] - ax.y_m[0]) < 1e-12
+    with pytest.raises(TrackError, match="closed lap"):
+        straight(75.0).repeat(2)
+
+
+def test_error_bad_logged_channels():
+    t = np.arange(0.0, 10.0, 0.01)
+    v = np.full_like(t, 10.0)
+    w = np.zeros_like(t)
+    w_nan = w.copy()
+    w_nan[50] = np.nan
+    with pytest.raises(TrackError, match="channel yaw_rate_radps has NaN/inf at sample 50"):
+        from_speed_yaw(t, v, w_nan, source="run7.parquet")
+    t_bad = t.copy()
+    t_bad[300] = t_bad[299]
+    with pytest.raises(TrackError, match=r"run7\.parquet: channel time_s is not strictly increasing at sample 300"):
+        from_speed_yaw(t_bad, v, w, source="run7.parquet")
+    with pytest.raises(TrackError, match="fewer than 4 samples at ≥ 3 m/s"):
+        from_speed_yaw(t, 0.5 * np.ones_like(t), w)
+    with pytest.raises(TrackError, match=r"column lat_deg outside ±90°"):
+        from_gps(np.full(10, 120.0), np.zeros(10), closed=False)
+
+
+def test_builders_scale_to_long_inputs():
+    # a 10k-point centreline (2.5 km) and a 22-lap endurance log at 100 Hz (~90k samples)
+    t0 = time.perf_counter()
+    tr = from_xy(*ellipse_points(500.0, 300.0, 10_000), closed=True, ds_m=0.5)
+    assert time.perf_counter() - t0 < 2.0
+    assert tr.length_m == pytest.approx(4 * 500 * ellipe(1 - 0.36), rel=1e-6)
+    endu = load_track("fsae_autocross").repeat(22)
+    t = np.arange(0.0, endu.length_m / 15.0, 0.01)
+    s = 15.0 * t
+    t0 = time.perf_counter()
+    rec = from_speed_yaw(t, np.full_like(t, 15.0), 15.0 * endu.curvature_at(s), closed=False)
+    assert time.perf_counter() - t0 < 2.0
+    assert rec.heading_change_rad() == pytest.approx(endu.heading_change_rad(), rel=2e-3)
