@@ -32,7 +32,9 @@ def map_table(tab: RawTable, profile, units: UnitsTable, file: str, time_offset_
     file); an unknown or missing unit drops that channel with an error problem. Unmapped
     channels pass through untouched (name, unit, values), except that an unmapped source
     name that is itself canonical is taken in canonical units (canonical CSV/Parquet).
-    Time is rebased to start at 0 s, then ``time_offset_s`` is added.
+    Time keeps the logger's origin (the reader states it in ``meta['time_origin_s']``: the
+    first frame of a CAN log with absolute timestamps; 0 for loggers with relative time), so
+    files of one run stay on a common clock; ``time_offset_s`` (manifest) is added.
     """
     problems = list(tab.problems)
     # time
@@ -48,12 +50,13 @@ def map_table(tab: RawTable, profile, units: UnitsTable, file: str, time_offset_
         i = int(np.flatnonzero(np.isnan(t))[0])
         raise error("bad_time", "time is missing (NaN/empty)", file=file, channel=tab.time_name,
                     row=int(tab.rows[i]), row_kind=tab.row_kind)
-    t0 = float(t[0])
+    t0 = float(tab.meta.get("time_origin_s", 0.0))
     time_s = t - t0 + time_offset_s
     cols: dict[str, np.ndarray] = {}
     prov: dict[str, dict] = {"time_s": {
         "source_file": file, "source_name": tab.time_name, "source_unit": tunit, "unit": "s",
-        "conversion": _describe(tconv.describe(), f"rebased: first sample {t0:.9g} s -> {time_offset_s:g} s"),
+        "conversion": _describe(tconv.describe(), (f"origin {t0:.9g} s subtracted" if t0 else None),
+                                f"offset {time_offset_s:g} s added" if time_offset_s else None),
     }}
     mapped_targets = {cm.name for cm in profile.channels.values()}
     for src, values in tab.columns.items():

@@ -57,6 +57,22 @@ def check_gaps(m: MappedFile) -> None:
             continue
         edges = np.diff(np.concatenate([[0], nan.astype(np.int8), [0]]))
         starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+        if starts[0] == 0:  # no value yet when the log starts (e.g. a slow CAN message): info only
+            e = int(ends[0])
+            m.problems.append(Problem("info", "leading_gap", f"no value for the first {e + 1} sample(s) "
+                                      f"(until {m.time_s[min(e + 1, len(m.time_s) - 1)]:.6g} s); left as NaN",
+                                      file=m.file, channel=name, row=int(m.rows[0]), row_kind=m.row_kind))
+            starts, ends = starts[1:], ends[1:]
+            if not len(starts):
+                continue
+        if ends[-1] == len(nan) - 1:  # no value after the last source sample: info only
+            a = int(starts[-1])
+            m.problems.append(Problem("info", "trailing_gap", f"no value for the last {len(nan) - a} sample(s) "
+                                      f"(from {m.time_s[a]:.6g} s); left as NaN", file=m.file, channel=name,
+                                      row=int(m.rows[a]), row_kind=m.row_kind))
+            starts, ends = starts[:-1], ends[:-1]
+            if not len(starts):
+                continue
         lengths = ends - starts + 1
         k = int(np.argmax(lengths))
         a, b = int(starts[k]), int(ends[k])

@@ -21,6 +21,8 @@ def read_file(spec, profile, dbc_path=None) -> RawTable:
     if fmt == "mf4":
         return read_mf4(spec.abspath, profile, spec.path, dbc_path, dbc_label)
     if fmt == "can_log":
+        if spec.abspath.suffix.lower() in (".mf4", ".mdf"):  # CANedge-style MF4 bus logging
+            return read_mf4(spec.abspath, profile, spec.path, dbc_path, dbc_label)
         return read_can_log(spec.abspath, profile, spec.path, dbc_path, dbc_label)
     raise ValueError(f"no reader for format {fmt!r}")
 

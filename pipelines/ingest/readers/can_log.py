@@ -71,5 +71,5 @@ def read_can_log(path, profile, file: str, dbc_path=None, dbc_file: str | None =
         raise error("no_data", f"none of the {len(t)} frames matched a message of the DBC", file=file)
     tab = table_from_series(dec.series, dec.units, profile, problems=problems, source_kind="can",
                             rate_hz=profile.resample_hz or DEFAULT_RATE_HZ,
-                            meta={"can_frames": int(len(t)), "t0_unix_s": float(t[0])})
+                            meta={"can_frames": int(len(t)), "t0_unix_s": float(t[0]), "time_origin_s": float(t[0])})
     return tab

@@ -31,7 +31,7 @@ def read_header_csv(path, profile, file: str) -> RawTable:
         if not line.strip():
             continue
         cells = [c.strip() for c in next(csv.reader([line]))]
-        if cells and cells[0] == tname and len(cells) >= 2:
+        if cells and cells[0] == tname and len(cells) >= 2 and _next_is_units(lines, i):
             names = cells
             break
         # MoTeC puts two key/value pairs per line ("k","v",,,"k2","v2","unit"); AiM one.
@@ -74,3 +74,16 @@ def _pairs(cells: list[str], meta: dict) -> None:
                 k += 1
         else:
             k += 1
+
+
+TIME_UNITS = {"s", "sec", "ms", "us", "min", "h"}
+
+
+def _next_is_units(lines: list[str], i: int) -> bool:
+    """True if the next non-blank line starts with a time unit: then line ``i`` is the channel-name
+    row (AiM also has a metadata row "Time","10:32 AM")."""
+    for line in lines[i + 1: i + 4]:
+        if line.strip():
+            cells = next(csv.reader([line]))
+            return bool(cells) and cells[0].strip() in TIME_UNITS
+    return False

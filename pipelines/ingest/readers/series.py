@@ -18,7 +18,9 @@ def table_from_series(series: dict, units: dict, profile, *, grid=None, meta=Non
     rate_hz = rate_hz or profile.resample_hz
     if grid is None:
         if rate_hz:
-            t0 = min(float(v[0][0]) for v in nonempty.values())
+            # start when every mapped channel has had a value (a logger's start-up), else at the first
+            mapped = [v for k, v in nonempty.items() if profile.target_of(k) is not None] or list(nonempty.values())
+            t0 = max(float(v[0][0]) for v in mapped)
             t1 = max(float(v[0][-1]) for v in nonempty.values())
             grid = resample.uniform_grid(t0, t1, rate_hz)
         else:

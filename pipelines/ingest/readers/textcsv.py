@@ -34,6 +34,7 @@ def parse_numeric_body(text: str, names: list[str], first_line: int, file: str) 
     lines = first_line + np.arange(len(df), dtype=np.int64)
     if bad_lines:  # line numbers are unreliable after skipped rows; recount from the raw text
         lines = _line_numbers(text, len(names), first_line)[: len(df)]
+    df = df.fillna("")
     blank = (df == "").all(axis=1).to_numpy()
     df = df.loc[~blank]
     lines = lines[~blank]

@@ -1,0 +1,50 @@
+"""``lapcal-ingest``: ingest test-day folders into Parquet runs and the DuckDB catalog.
+
+    lapcal-ingest data/raw/<test-day> [more test days...] [--processed data/processed]
+                  [--catalog data/catalog.duckdb] [--profiles conf/logger] [--force] [--strict]
+    lapcal-ingest --all data/raw        # every folder under data/raw with a testday.yaml
+
+Exit status: 0 when every test day ingested (problems are recorded in the catalog and
+printed), 1 with ``--strict`` if any error problem was found, 2 on bad arguments.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from pipelines.ingest import ingest_testday
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="lapcal-ingest", description="Ingest test-day logs (see docs/data-schema.md)")
+    ap.add_argument("testdays", nargs="*", type=Path, help="test-day folders (each with testday.yaml)")
+    ap.add_argument("--all", type=Path, default=None, metavar="RAW_ROOT",
+                    help="ingest every sub-folder of RAW_ROOT that has a testday.yaml")
+    ap.add_argument("--processed", type=Path, default=Path("data/processed"))
+    ap.add_argument("--catalog", type=Path, default=Path("data/catalog.duckdb"))
+    ap.add_argument("--profiles", type=Path, default=None, help="logger profile folder (default conf/logger)")
+    ap.add_argument("--force", action="store_true", help="re-ingest runs even if their inputs are unchanged")
+    ap.add_argument("--strict", action="store_true", help="exit 1 if any error problem was recorded")
+    ap.add_argument("-q", "--quiet", action="store_true", help="print one line per test day")
+    a = ap.parse_args(argv)
+    days = list(a.testdays)
+    if a.all is not None:
+        days += sorted(p for p in a.all.iterdir() if (p / "testday.yaml").is_file())
+    if not days:
+        ap.print_usage(sys.stderr)
+        print("lapcal-ingest: give test-day folders or --all RAW_ROOT", file=sys.stderr)
+        return 2
+    any_error = False
+    for d in days:
+        if not d.is_dir():
+            print(f"lapcal-ingest: {d}: not a folder", file=sys.stderr)
+            return 2
+        rep = ingest_testday(d, a.processed, a.catalog, profile_dir=a.profiles, force=a.force)
+        any_error |= not rep.ok
+        print(rep.summary().splitlines()[0] if a.quiet else rep.summary())
+    return 1 if (a.strict and any_error) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
