@@ -86,7 +86,7 @@ def fit_transmission_dyno(shaft_runs: Any, wheel_runs: Any, *, gear_ratio: float
         return not_observed(name, UNIT, why, n_rows=n_rows)
     ts, slope, ms = _bin_table([r.data for r in s_runs], current_bin_a, speed_bin_rpm, **steady_kw)
     tw, _, mw = _bin_table([r.data for r in w_runs], current_bin_a, speed_bin_rpm, **steady_kw)
-    j = ts.join(tw, lsuffix="_s", rsuffix="_w", how="inner")
+    j = ts.add_suffix("_s").join(tw.add_suffix("_w"), how="inner")
     j = j[(j["n_s"] >= min_count) & (j["n_w"] >= min_count) & (j["tq_s"] > min_torque_nm)]
     mask = np.concatenate(ms + mw)
     diag: dict[str, Any] = {"gear_ratio": N, "bins": j, "shaft_slope_nm_per_a": float(slope[0]),
