@@ -795,16 +795,17 @@ def from_curvature(distance_m, curvature_1pm, *, closed: bool, ds_m: float = 0.5
 
 
 def from_speed_yaw(time_s, speed_mps, yaw_rate_radps, *, closed: bool = False, ds_m: float = 0.5,
-                   name: str = "logged", min_speed_mps: float = 3.0, smooth_window_m: float = 5.0,
+                   name: str = "logged", min_speed_mps: float = 3.0, smooth_window_m: float = 3.0,
                    source: str = "", licence: str = "", heading_tol_rad: float = 0.6,
-                   gap_tol_m=None, meta=None) -> Track:
+                   gap_tol_m=None, estimate_gyro_bias: bool = True, meta=None) -> Track:
     """Track from a car's log: distance ``s = ∫v dt`` (trapezoid), curvature ``κ = ω/v``.
 
     Yaw rate ω [rad/s] positive = turning left (ISO 8855, z up; negate SAE J670 z-down logs).
     Samples with ``v < min_speed_mps`` are masked (κ = ω/v is noise there) and bridged by
     interpolation in distance; κ is cell-averaged onto the grid and Savitzky–Golay smoothed over
-    ``smooth_window_m``. ``closed=True`` means the log covers exactly one lap, line to line; the lap
-    is then closed (gyro bias up to ``heading_tol_rad`` over the lap is absorbed).
+    ``smooth_window_m``. ``closed=True`` means the log covers exactly one lap, line to line; then a
+    constant gyro bias is estimated from the lap's heading error (``meta['gyro_bias_radps']``; the
+    turn may miss ±2π by up to ``heading_tol_rad`` before that) and removed, and the lap is closed.
     """
     t = np.asarray(time_s, float).ravel()
     v = np.asarray(speed_mps, float).ravel()
@@ -850,6 +851,17 @@ def from_speed_yaw(time_s, speed_mps, yaw_rate_radps, *, closed: bool = False, d
     kappa = _cell_average(dk, kraw, grid, ds, closed, length)
     m = dict(meta or {})
     m.update({"min_speed_mps": min_speed_mps, "masked_fraction": float(1.0 - ok.mean())})
+    if closed and estimate_gyro_bias:
+        # a constant gyro offset b adds b/v to κ: the lap's heading turn is off by b·T_lap. Estimate
+        # b = (ds·Σκ − 2πk) / ∫(1/v) ds over the unmasked lap and remove b/v before closing.
+        inv_v = _cell_average(dk, np.interp(dk, dist[ok][strictly], 1.0 / v[ok][strictly]), grid, ds,
+                              closed, length)
+        turn = ds * kappa.sum()
+        k_turns = np.round(turn / TWO_PI)
+        if abs(k_turns) == 1:
+            bias = (turn - TWO_PI * k_turns) / (ds * inv_v.sum())
+            kappa = kappa - bias * inv_v
+            m["gyro_bias_radps"] = float(bias)
     return _finish(name, grid, ds, kappa, closed, source=source, licence=licence,
                    smooth_window_m=smooth_window_m, heading_tol_rad=heading_tol_rad,
                    gap_tol_m=gap_tol_m, meta=m)

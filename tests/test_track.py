@@ -162,6 +162,11 @@ def test_speed_yaw_rebuild_of_known_track_matches_curvature():
     # hairpins (R 7 m) are found at their radius
     assert rec.min_radius_m == pytest.approx(7.0, rel=0.12)
     assert abs(rec.heading_change_rad() - 2 * np.pi) < 1e-9 and rec.closure_gap_m() < 1e-6
+    assert rec.meta["gyro_bias_radps"] == pytest.approx(0.003, abs=5e-4)
+    # a cheap gyro's 0.01 rad/s offset (0.57 rad over the 58 s lap) is estimated and removed too
+    biased = from_speed_yaw(t, v_meas, w_t + 0.007, closed=True, ds_m=0.5)
+    assert biased.meta["gyro_bias_radps"] == pytest.approx(0.010, abs=5e-4)
+    assert biased.min_radius_m == pytest.approx(7.0, rel=0.12)
 
 
 def test_speed_yaw_masks_low_speed_standing_start():
