@@ -978,5 +978,24 @@ def circle(radius_m: float, ds_m: float = 0.5, direction: str = "left", name: st
                  heading_rad=sign * phi, source="lapcal circle() helper", licence="CC0-1.0")
 
 
-# file and bundled-track loading live in track_io (imported last: it uses the builders above)
-from models.track_io import available_tracks, load_track, track_from_config  # noqa: E402
+# file and bundled-track loading live in models.track_io (which uses the builders above); these
+# wrappers import it lazily so that either module can be imported first.
+def load_track(name_or_path, ds_m: float | None = None, **kwargs) -> Track:
+    """Bundled track by name or a track file; see :func:`models.track_io.load_track`."""
+    from models.track_io import load_track as _load
+
+    return _load(name_or_path, ds_m, **kwargs)
+
+
+def available_tracks(tracks_dir=None) -> list[str]:
+    """Names of the bundled tracks; see :func:`models.track_io.available_tracks`."""
+    from models.track_io import available_tracks as _avail
+
+    return _avail(tracks_dir)
+
+
+def track_from_config(cfg) -> Track:
+    """Track from a Hydra ``track`` node; see :func:`models.track_io.track_from_config`."""
+    from models.track_io import track_from_config as _from_cfg
+
+    return _from_cfg(cfg)
