@@ -630,8 +630,8 @@ def from_xy(x_m, y_m, *, closed: bool, ds_m: float = 0.5, name: str = "xy", z_m=
         sp = np.interp(u, ud, sd)  # arc length at the input points
         zs = np.interp(grid, sp, zp)
         zs = _savgol(zs, ds, max(smooth_window_m, 10.0), closed)  # ≥ 10 m: grade is noisy
-        dz = np.gradient(np.append(zs, zs[0]) if closed else zs, ds)
-        grade = np.arctan(dz[: len(grid)])
+        dz = (np.roll(zs, -1) - np.roll(zs, 1)) / (2 * ds) if closed else np.gradient(zs, ds)
+        grade = np.arctan(dz)
     i = int(np.argmax(np.abs(kappa)))
     if np.abs(kappa[i]) > 1.0 / MIN_PLAUSIBLE_RADIUS_M and not smooth_window_m:
         near = int(np.argmin(np.abs(np.interp(u, ud, sd) - grid[i])))

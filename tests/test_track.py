@@ -550,3 +550,16 @@ def test_builders_scale_to_long_inputs():
     rec = from_speed_yaw(t, np.full_like(t, 15.0), 15.0 * endu.curvature_at(s), closed=False)
     assert time.perf_counter() - t0 < 2.0
     assert rec.heading_change_rad() == pytest.approx(endu.heading_change_rad(), rel=2e-3)
+
+
+def test_closed_lap_grade_from_gps_altitude_integrates_to_zero():
+    # a 100 m radius hill lap: z = 5 sin(φ) m → grade θ = atan(5 cos(φ)/100), zero net climb
+    r = 100.0
+    phi = np.linspace(0, 2 * np.pi, 629)[:-1]
+    e, n, z = r * np.cos(phi), r * np.sin(phi), 5.0 * np.sin(phi)
+    lat, lon, alt = enu_to_lla(e, n, z, 47.0, 8.0, 400.0)
+    tr = from_gps(lat, lon, closed=True, alt_m=alt, position_noise_m=0.0, smooth_window_m=0.0)
+    phi_g = np.arctan2(tr.y_m + lla_to_enu(lat[:1], lon[:1], alt[:1], 47.0, 8.0, 400.0)[1],
+                       tr.x_m + lla_to_enu(lat[:1], lon[:1], alt[:1], 47.0, 8.0, 400.0)[0])
+    assert np.max(np.abs(tr.grade_rad - np.arctan(0.05 * np.cos(phi_g)))) < 2e-3
+    assert abs(np.sum(np.tan(tr.grade_rad)) * tr.ds_m) < 1e-6
