@@ -62,7 +62,7 @@ class Decoded:
 def load_dbc(path: Path, file: str) -> cantools.database.can.Database:
     """Load a DBC with cantools; errors name the DBC file."""
     try:
-        db = cantools.database.load_file(str(path), database_format="dbc", strict=True)
+        db = cantools.database.load_file(str(path), database_format="dbc", strict=False)
     except Exception as exc:
         raise error("bad_dbc", f"cannot load DBC: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
                     file=file) from None
@@ -114,7 +114,8 @@ def _raw(payload: np.ndarray, plan: SignalPlan, words: dict) -> np.ndarray:
 def _physical(raw: np.ndarray, plan: SignalPlan) -> np.ndarray:
     if plan.is_float:
         if plan.length == 32:
-            v = raw.astype(np.uint32).view(np.float32).astype(np.float64)
+            with np.errstate(invalid="ignore"):
+                v = raw.astype(np.uint32).view(np.float32).astype(np.float64)
         else:
             v = raw.view(np.float64).copy()
     elif plan.signed:

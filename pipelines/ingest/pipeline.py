@@ -21,7 +21,7 @@ from .problems import IngestError, Problem
 from .profiles import load_profile
 from .readers import read_file
 from .schema import SPECS, CORNER_SPECS, CORNERS, spec_for
-from .testday import MANIFEST_NAME, Manifest, RunSpec, load_manifest
+from .testday import ID_RE, MANIFEST_NAME, Manifest, RunSpec, load_manifest
 from .units import default_units
 
 INGEST_VERSION = 1  # bump when processing changes so runs re-ingest
@@ -135,7 +135,7 @@ def ingest_testday(raw_dir: Path | str, processed_root: Path | str = "data/proce
             for run, rec in records.items():
                 (staging / f"{run}.parquet").replace(outdir / f"{run}.parquet")
             for r in report.runs:
-                if r.status == "failed":
+                if r.status == "failed" and ID_RE.match(r.run):
                     _unlink(store.run_path(processed_root, manifest.testday, r.run))
     finally:
         shutil.rmtree(staging, ignore_errors=True)
