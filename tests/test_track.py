@@ -563,3 +563,12 @@ def test_closed_lap_grade_from_gps_altitude_integrates_to_zero():
                        tr.x_m + lla_to_enu(lat[:1], lon[:1], alt[:1], 47.0, 8.0, 400.0)[0])
     assert np.max(np.abs(tr.grade_rad - np.arctan(0.05 * np.cos(phi_g)))) < 2e-3
     assert abs(np.sum(np.tan(tr.grade_rad)) * tr.ds_m) < 1e-6
+
+
+def test_hydra_selects_a_track_from_the_config_group():
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
+        cfg = compose(overrides=["+track=fsae_autocross", "track.ds_m=1.0"])
+    tr = track_from_config(cfg.track)
+    assert tr.name == "fsae_autocross" and tr.ds_m == pytest.approx(1.0, rel=1e-3)
