@@ -306,6 +306,18 @@ def write_motec_csv(df: pd.DataFrame, path: Path, names: dict[str, tuple[str, st
         body.to_csv(fh, header=False, index=False, quoting=csv.QUOTE_ALL, lineterminator="\n")
 
 
+def _save_mf4(mdf, path: Path, start: dt.datetime) -> None:
+    """Save with one fixed file-history entry (asammdf would stamp the wall-clock time), so the
+    demo is byte-for-byte reproducible."""
+    from asammdf.blocks.v4_blocks import FileHistory
+    fh = FileHistory()
+    fh.abs_time = int(start.timestamp()) * 10**9
+    fh.comment = "<FHcomment><TX>created by lapcal-demo</TX><tool_id>lapcal</tool_id></FHcomment>"
+    mdf.file_history = [fh]
+    mdf.save(str(path), overwrite=True, add_history_block=False)
+    mdf.close()
+
+
 def write_mf4_signals(groups: list[tuple[str, np.ndarray, dict[str, tuple[np.ndarray, str]]]], path: Path,
                       comment: str = "") -> None:
     """MF4 with decoded signals: ``groups`` of (acquisition name, timestamps s, {channel: (values, unit)})."""
@@ -318,8 +330,7 @@ def write_mf4_signals(groups: list[tuple[str, np.ndarray, dict[str, tuple[np.nda
         sigs = [Signal(samples=np.asarray(v, dtype=np.float64), timestamps=t, name=name, unit=unit)
                 for name, (v, unit) in chans.items()]
         mdf.append(sigs, acq_name=acq, comment=comment)
-    mdf.save(str(path), overwrite=True)
-    mdf.close()
+    _save_mf4(mdf, path, mdf.header.start_time)
 
 
 def write_can_mf4(t: np.ndarray, ids: np.ndarray, data: np.ndarray, path: Path, bus_channel: int = 1) -> None:
@@ -346,8 +357,7 @@ def write_can_mf4(t: np.ndarray, ids: np.ndarray, data: np.ndarray, path: Path, 
                                         tzinfo=dt.timezone.utc)
     mdf.append([Signal(arr, np.asarray(t, dtype=np.float64), name="CAN_DataFrame", source=src)],
                acq_name=f"CAN{bus_channel}", acq_source=src)
-    mdf.save(str(path), overwrite=True)
-    mdf.close()
+    _save_mf4(mdf, path, mdf.header.start_time)
 
 
 # ----------------------------------------------------------------------------------------
