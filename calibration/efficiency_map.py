@@ -1,7 +1,8 @@
 """Measured motor + controller efficiency map η(T, ω) = T·ω / P_dc from dyno sweeps.
 
 Steady (``runs.steady_mask``) motoring samples (T > 0, ω > 0, P_dc > 0) of shaft runs are
-binned on a torque × speed grid. Per bin: count, efficiency as the ratio of sums
+binned on a torque × speed grid (bin assigned on the 0.1 s moving median of T and ω, so sensor
+noise does not sort samples across bin edges). Per bin: count, efficiency as the ratio of sums
 Σ T·ω / Σ P_dc (less noisy than the mean of ratios) and its std error by the delta method for a
 ratio estimator (from the scatter of T·ω − η·P_dc in the bin, divided by mean P_dc·sqrt(n)).
 Bins with fewer than ``min_count`` samples are NaN (unobserved).
@@ -19,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import pandas as pd
 from scipy.interpolate import RegularGridInterpolator
 from scipy.ndimage import distance_transform_edt
 
@@ -155,7 +157,12 @@ def fit_efficiency_map(runs: Any, *, torque_edges_nm: np.ndarray | None = None,
         p_dc = column(df, "dc_voltage_v") * column(df, "dc_current_a")
         ok, _ = steady_mask(t, column(df, "phase_current_a"), w, **steady_kw)
         ok &= (tq > 0) & (w > 0) & (p_dc > min_dc_power_w) & np.isfinite(tq * w * p_dc)
-        masks.append(ok); ts.append(tq); ws.append(w); pm.append(tq * w); pd_.append(p_dc)
+        # bins are assigned on the 0.1 s moving median (binning on the noisy value itself would
+        # put the high-noise samples of an operating point near an edge into the upper bin)
+        k = max(1, int(round(0.1 / float(np.median(np.diff(t)))))) if n > 1 else 1
+        tq_b = pd.Series(tq).rolling(k, center=True, min_periods=1).median().to_numpy()
+        w_b = pd.Series(w).rolling(k, center=True, min_periods=1).median().to_numpy()
+        masks.append(ok); ts.append(tq_b); ws.append(w_b); pm.append(tq * w); pd_.append(p_dc)
     mask = np.concatenate(masks) if masks else np.zeros(0, bool)
     if mask.sum() < min_count:
         r = not_observed(name, "-", f"only {int(mask.sum())} steady motoring samples with DC power "
@@ -184,7 +191,7 @@ def fit_efficiency_map(runs: Any, *, torque_edges_nm: np.ndarray | None = None,
     eta[unobs] = np.nan
     se[unobs] = np.nan
     emap = EfficiencyMap(te, we, eta.reshape(shape), se.reshape(shape), cnt.reshape(shape).astype(int))
-    resid = PM - emap.efficiency(T, W) * PD
+    resid = PM - emap.efficiency(T, W) * PD  # at the binning (smoothed) operating point
     resid = resid[np.isfinite(resid)]
     peak_i = int(np.nanargmax(eta)) if np.isfinite(eta).any() else -1
     if peak_i < 0:
@@ -202,5 +209,6 @@ def fit_efficiency_map(runs: Any, *, torque_edges_nm: np.ndarray | None = None,
         residual_rms=float(np.sqrt(np.mean(resid**2))) if resid.size else math.nan,
         n_samples=int(mask.sum()), mask=mask, residuals=resid,
         method="ratio of sums per bin; delta-method std error; normal CI (peak bin)",
-        diagnostics={"observed_bins": int((~unobs).sum()), "bins": size, "min_count": min_count},
+        diagnostics={"observed_bins": int((~unobs).sum()), "bins": size, "min_count": min_count,
+                     "torque_bin": np.where(inside, it, -1), "speed_bin": np.where(inside, iw, -1)},
         map=emap)

@@ -78,3 +78,20 @@ def max_abs_correlation(corr: np.ndarray, index: int) -> tuple[float, int]:
         return 0.0, -1
     j = int(np.argmax(c))
     return float(c[j]), j
+
+
+def collinearity(X: np.ndarray, j: int) -> float:
+    """R² of column ``j`` of the design explained (least squares) by the other columns.
+
+    1/(1 − R²) is the variance inflation factor of coefficient j; R² near 1 means the
+    coefficient cannot be told from a combination of the others.
+    """
+    X = np.asarray(X, float)
+    y = X[:, j]
+    others = np.delete(X, j, axis=1)
+    if others.shape[1] == 0:
+        return 0.0
+    coef, *_ = np.linalg.lstsq(others, y, rcond=None)
+    ss_res = float(np.sum((y - others @ coef) ** 2))
+    ss_tot = float(np.sum((y - y.mean()) ** 2))
+    return 1.0 - ss_res / ss_tot if ss_tot > 0 else 1.0

@@ -19,11 +19,12 @@
    least-squares residuals (so correlated model error is counted), of SOC_bms ``soc_meas_std``.
    Blocks whose voltage innovation exceeds ``gate_sigma`` · sqrt(S) are not used (outliers).
    The estimate is the end-of-run posterior of R, runs combined by inverse variance; std error
-   sqrt(P_RR).
+   sqrt(P_RR), inflated by the AR(1) factor (1 + ρ₁)/(1 − ρ₁) of the voltage innovations.
 
 Excitation check: std(I) < ``min_current_std_a`` is ``not_observed`` (I·R and OCV are
 indistinguishable at constant current). R on a bound, |corr(R, OCV knot)| > ``max_correlation``
-or residual structure against current are ``not_identifiable``. The agreement of the two is
+or a current explained by SOC through the OCV basis (R² > max_correlation², collinearity), or
+residual structure against current are ``not_identifiable``. The agreement of the two is
 ``results.compare`` (they share the data, so it is a consistency check, not an independent test).
 """
 
@@ -37,9 +38,9 @@ import numpy as np
 import pandas as pd
 from filterpy.kalman import ExtendedKalmanFilter
 
-from calibration.identifiability import max_abs_correlation, residual_structure
+from calibration.identifiability import collinearity, max_abs_correlation, residual_structure
 from calibration.results import Agreement, FitResult, FitStatus, compare, not_observed, t_interval
-from calibration.robust_regression import huber_regression
+from calibration.robust_regression import huber_regression, lag1_autocorrelation
 from calibration.runs import as_frames, column, require
 
 UNIT = "ohm"
@@ -163,9 +164,14 @@ def fit_pack_resistance_ls(runs: Any, *, knot_spacing: float = 0.05, max_knots: 
     problems = []
     if fit.at_lower[-1] or fit.at_upper[-1]:
         problems.append(f"R on its bound [0, {r_max_ohm}] Ω")
+    r2 = collinearity(X, K)
+    diag["collinearity_r2"] = r2
     if corr > max_correlation:
         problems.append(f"R correlated with the OCV knot at SOC {knots[min(j, K - 1)]:.3f}: "
                         f"|ρ| = {corr:.3f} > {max_correlation}")
+    elif r2 > max_correlation**2:
+        problems.append(f"R correlated with the OCV curve: the current is explained by SOC "
+                        f"(through the knots) with R² = {r2:.4f} > {max_correlation**2:.4f}")
     sc = residual_structure(fit.residuals, i[idx], y_model[idx], rel_tol=0.003)
     diag["structure"] = sc
     if sc.flagged:
@@ -192,9 +198,14 @@ def _blocks(df: pd.DataFrame, rate_hz: float) -> pd.DataFrame:
     return out.reset_index(drop=True)
 
 
-def estimate_capacity_ah(runs: Any, *, min_delta_soc: float = 0.03) -> tuple[float, str]:
-    """Q [Ah] = ∫I dt / (3600 · ΔSOC_bms) over the runs, or nan with why."""
-    charge_c, dsoc = 0.0, 0.0
+def estimate_capacity_ah(runs: Any, *, min_delta_soc: float = 0.03
+                         ) -> tuple[float, float, str]:
+    """Q [Ah] = ∫I dt / (3600 · ΔSOC_bms) over the runs, its relative std error, and a note.
+
+    The std error comes from the BMS SOC noise at the two ends of each run: σ_soc from
+    successive differences (1.4826 · MAD / √2), floored at the SOC quantum / √12.
+    """
+    charge_c, dsoc, var_dsoc = 0.0, 0.0, 0.0
     for df in as_frames(runs):
         t, i, s = column(df, "time_s"), column(df, "pack_current_a"), column(df, "soc")
         ok = np.isfinite(t) & np.isfinite(i) & np.isfinite(s)
@@ -202,10 +213,17 @@ def estimate_capacity_ah(runs: Any, *, min_delta_soc: float = 0.03) -> tuple[flo
             continue
         charge_c += float(np.trapezoid(i[ok], t[ok]))
         dsoc += float(s[ok][0] - s[ok][-1])
+        d = np.diff(s[ok])
+        sig = 1.4826 * float(np.median(np.abs(d - np.median(d)))) / math.sqrt(2)
+        nz = np.abs(d[d != 0])
+        quantum = float(nz.min()) if nz.size else 0.0
+        sig = max(sig, quantum / math.sqrt(12))
+        var_dsoc += 2 * sig**2
     if dsoc < min_delta_soc:
-        return math.nan, f"SOC fell by only {dsoc:.3f} (< {min_delta_soc}): capacity unknown"
-    return charge_c / 3600.0 / dsoc, (f"estimated from coulomb count / BMS ΔSOC = "
-                                      f"{charge_c / 3600:.2f} Ah / {dsoc:.3f}")
+        return math.nan, math.nan, (f"SOC fell by only {dsoc:.3f} (< {min_delta_soc}): capacity "
+                                    "unknown")
+    return (charge_c / 3600.0 / dsoc, math.sqrt(var_dsoc) / dsoc,
+            f"estimated from coulomb count / BMS ΔSOC = {charge_c / 3600:.2f} Ah / {dsoc:.3f}")
 
 
 def track_pack_resistance_kf(runs: Any, *, ocv: OcvCurve, capacity_ah: float,
@@ -279,8 +297,11 @@ def track_pack_resistance_kf(runs: Any, *, ocv: OcvCurve, capacity_ah: float,
         return not_observed(name, UNIT, f"no run with {_COLS}", n_rows=n_rows), trace
     w = np.array([1.0 / p for _, p in ests])
     val = float(np.sum(w * np.array([e for e, _ in ests])) / w.sum())
-    se = float(math.sqrt(1.0 / w.sum()))
     resid = np.array(innov)
+    # the filter assumes white measurement noise; serially correlated innovations (model error)
+    # carry less information: inflate by the AR(1) factor as for the regressions
+    rho = float(np.clip(lag1_autocorrelation(resid), 0.0, 0.99))
+    se = float(math.sqrt(1.0 / w.sum() * (1 + rho) / (1 - rho)))
     status, reason = FitStatus.OK, ""
     if se > 0.5 * r_init_std_ohm:
         status, reason = FitStatus.NOT_IDENTIFIABLE, (
@@ -292,6 +313,7 @@ def track_pack_resistance_kf(runs: Any, *, ocv: OcvCurve, capacity_ah: float,
                      method=f"filterpy EKF on [SOC, R] at {rate_hz} Hz; end-of-run posterior, "
                             "runs combined by inverse variance; normal CI",
                      diagnostics={"per_run": ests, "capacity_ah": capacity_ah, "gated_blocks": gated,
+                                  "innovation_ar1": rho,
                                   "meas_std_v": meas_std_v},
                      x=trace["t_s"].to_numpy(), y=trace["r_ohm"].to_numpy(),
                      y_model=np.full(len(trace), val), xlabel="time [s]",
@@ -305,7 +327,8 @@ def fit_pack_resistance(runs: Any, *, capacity_ah: float | None = None,
     """Both estimates of pack R [Ω] and their agreement.
 
     The EKF uses ``ocv`` if given, else the least-squares OCV (only when that fit is ok), and
-    ``capacity_ah`` if given, else the coulomb-count estimate (recorded in diagnostics).
+    ``capacity_ah`` if given, else the coulomb-count estimate (recorded in diagnostics), whose
+    error is propagated by a second filter pass at Q·(1 + rel. std error), |ΔR| in quadrature.
     """
     frames = as_frames(runs)
     n_rows = sum(len(f) for f in frames)
@@ -313,10 +336,11 @@ def fit_pack_resistance(runs: Any, *, capacity_ah: float | None = None,
     kf_name = "accumulator.pack_resistance_ohm.ekf"
     trace = pd.DataFrame()
     curve = ocv if ocv is not None else (ls.diagnostics.get("ocv") if ls.ok else None)
-    cap_note = "given"
+    cap_note, cap_rel = "given", 0.0
     if capacity_ah is None:
         usable = [f for f in frames if not require(f, _COLS)]
-        capacity_ah, cap_note = estimate_capacity_ah(usable) if usable else (math.nan, "no logs")
+        capacity_ah, cap_rel, cap_note = estimate_capacity_ah(usable) if usable else \
+            (math.nan, math.nan, "no logs")
     if curve is None:
         kf = not_observed(kf_name, UNIT, f"no OCV curve: the least-squares fit is {ls.status} "
                           f"({ls.reason}) and none was given", n_rows=n_rows)
@@ -328,7 +352,15 @@ def fit_pack_resistance(runs: Any, *, capacity_ah: float | None = None,
         kw = {"r_init_ohm": r0, "r_init_std_ohm": max(r0, 0.05), "meas_std_v": meas_std,
               "rate_hz": rate_hz, **(kf_kwargs or {})}
         kf, trace = track_pack_resistance_kf(frames, ocv=curve, capacity_ah=capacity_ah, **kw)
-        kf = kf.replace(diagnostics={**kf.diagnostics, "capacity_note": cap_note})
+        extra = {"capacity_note": cap_note, "capacity_rel_std": cap_rel}
+        if kf.ok and cap_rel > 0:  # estimated capacity: propagate its error by a second pass
+            kf2, _ = track_pack_resistance_kf(frames, ocv=curve,
+                                              capacity_ah=capacity_ah * (1 + cap_rel), **kw)
+            d_r = abs(kf2.value - kf.value)
+            se = math.hypot(kf.std_error, d_r)
+            extra["std_error_from_capacity"] = d_r
+            kf = kf.replace(std_error=se, ci=t_interval(kf.value, se, 1e6, kf.ci_level))
+        kf = kf.replace(diagnostics={**kf.diagnostics, **extra})
     return PackResistanceFit(ls=ls, kalman=kf, ocv=curve, agreement=compare(ls, kf, k_sigma=k_sigma,
                              name="pack resistance LS vs EKF"), kalman_trace=trace)
 

@@ -3,8 +3,9 @@
 Braking samples: ``brake_pressure_bar > brake_threshold_bar`` when the channel exists, else
 ``accel_long_mps2 < −decel_threshold_mps2``; speed above ``min_speed_mps``. Regeneration is
 *observed* when, while braking, the pack current is below ``−current_threshold_a`` (charging)
-for at least ``min_duration_s`` in one stretch. On a dyno run the same test uses
-``shaft_torque_nm < 0`` at speed as "braking" and ``dc_current_a`` as the pack current.
+for at least ``min_duration_s`` in one stretch. On a dyno run "braking" is a negative
+``torque_cmd_nm`` at speed (or, with no command, a shaft torque below −``brake_torque_nm``,
+well beyond friction) and ``dc_current_a`` plays the pack current.
 
 * ``value = True``: regeneration delivered (status ok).
 * ``value = False``: braking for at least ``min_braking_s`` in total and no regeneration
@@ -15,11 +16,9 @@ for at least ``min_duration_s`` in one stretch. On a dyno run the same test uses
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from calibration.results import FitResult, FitStatus, not_observed
 from calibration.runs import CORNERS, RPM_TO_RADPS, as_frames, column, require
@@ -39,7 +38,8 @@ def _longest_true_s(flag: np.ndarray, t: np.ndarray) -> float:
 def detect_regeneration(runs: Any, *, brake_threshold_bar: float = 2.0,
                         decel_threshold_mps2: float = 2.0, min_speed_mps: float = 3.0,
                         current_threshold_a: float = 10.0, min_duration_s: float = 0.3,
-                        min_braking_s: float = 3.0, name: str = NAME) -> FitResult:
+                        min_braking_s: float = 3.0, brake_torque_nm: float = 2.0,
+                        name: str = NAME) -> FitResult:
     """Whether the powertrain regenerates under braking (module docstring)."""
     frames = as_frames(runs)
     n_rows = sum(len(f) for f in frames)
@@ -68,10 +68,14 @@ def detect_regeneration(runs: Any, *, brake_threshold_bar: float = 2.0,
         elif not require(df, ["dc_current_a", "shaft_torque_nm", "motor_speed_rpm"]):  # dyno
             cur = column(df, "dc_current_a")
             w = np.nan_to_num(column(df, "motor_speed_rpm")) * RPM_TO_RADPS
-            braking = (np.nan_to_num(column(df, "shaft_torque_nm")) * w < 0) & (np.abs(w) > 10)
-            cmd_neg = (np.nan_to_num(column(df, "torque_cmd_nm")) < 0) \
-                if "torque_cmd_nm" in df else np.zeros(n, bool)
-            braking |= cmd_neg & (np.abs(w) > 10)
+            at_speed = np.abs(w) > 10.0
+            if "torque_cmd_nm" in df.columns and df["torque_cmd_nm"].notna().any():
+                cmd_neg = np.nan_to_num(column(df, "torque_cmd_nm")) * np.sign(w) < 0
+                braking = cmd_neg & at_speed
+            else:  # no command: a braking torque well above friction
+                cmd_neg = np.zeros(n, bool)
+                braking = (np.nan_to_num(column(df, "shaft_torque_nm")) * np.sign(w)
+                           < -brake_torque_nm) & at_speed
         else:
             problems.append("a log has no pack_current_a (track) or dc_current_a + torque (dyno)")
             masks.append(np.zeros(n, bool)); xs.append(t); ys.append(np.full(n, np.nan))

@@ -16,6 +16,7 @@ the AR(1) factor (1 + ρ₁)/(1 − ρ₁) with ρ₁ the lag-1 autocorrelation 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import cvxpy as cp
@@ -65,19 +66,28 @@ def lag1_autocorrelation(r: np.ndarray) -> float:
     return float(d[1:] @ d[:-1] / den) if den > 0 else 0.0
 
 
-def _solve(problem: cp.Problem) -> str:
-    last = None
+def _solve(problem: cp.Problem, variable: cp.Variable) -> str:
+    """Solve with the first installed solver that reports optimal; an inaccurate solution is
+    kept only when no solver does better (its name then ends in "(inaccurate)")."""
+    last, fallback = None, None
     installed = set(cp.installed_solvers())
     for name in _SOLVERS:
         if name not in installed:
             continue
         try:
-            problem.solve(solver=name)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                problem.solve(solver=name)
         except cp.error.SolverError as exc:  # try the next installed solver
             last = exc
             continue
-        if problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        if problem.status == cp.OPTIMAL:
             return name
+        if problem.status == cp.OPTIMAL_INACCURATE and fallback is None:
+            fallback = (name, variable.value.copy())
+    if fallback is not None:
+        variable.value = fallback[1]
+        return fallback[0] + " (inaccurate)"
     raise RuntimeError(f"cvxpy could not solve the regression (last status {problem.status}, "
                        f"error {last})")
 
@@ -127,7 +137,7 @@ def huber_regression(X: np.ndarray, y: np.ndarray, *, lower: np.ndarray | None =
             obj = cp.sum(cp.huber((y - Xs @ beta_s) / s, k))
         else:
             obj = cp.sum_squares((y - Xs @ beta_s) / s)
-        solver = _solve(cp.Problem(cp.Minimize(obj), cons))
+        solver = _solve(cp.Problem(cp.Minimize(obj), cons), beta_s)
         r = y - Xs @ beta_s.value
         s_new = mad_scale(r)
         if s_new <= 0:

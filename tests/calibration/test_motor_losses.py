@@ -1,0 +1,58 @@
+import numpy as np
+import pytest
+
+from calibration.motor_losses import fit_motor_losses
+from calibration.results import FitStatus
+from calibration.runs import DynoRun
+from tests.calibration import synthetic as syn
+
+K_SE = 4.0
+
+
+def check(r, truth, rel=0.10):
+    assert r.status is FitStatus.OK, r.reason
+    assert abs(r.value - truth) <= rel * truth, (r.value, truth)
+    assert abs(r.value - truth) <= K_SE * r.std_error, (r.value, truth, r.std_error)
+
+
+@pytest.mark.parametrize("axle", ["front", "rear"])
+def test_recovers_r_and_i0(car, dyno, kt_fits, axle):
+    m = getattr(car, axle)
+    f = fit_motor_losses(dyno[axle]["shaft"], kt=kt_fits[axle])
+    check(f.phase_resistance, m.phase_resistance_ohm)
+    check(f.no_load_current, m.no_load_current_a)
+    assert f.inverter_loss_w == pytest.approx(m.inverter_loss_w, abs=10)
+    assert f.no_load_current.diagnostics["ke_source"].startswith("Ke = Kt")
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_random_draws(seed):
+    rng = np.random.default_rng(seed)
+    m = syn.MotorTruth(phase_resistance_ohm=rng.uniform(0.008, 0.04),
+                       iron_no_load_current_a=rng.uniform(0.5, 3.0))
+    df = syn.dyno_run(m, seed=seed, speeds_rpm=(1000, 3000, 5000))
+    f = fit_motor_losses(df, ke_v_per_radps=m.ke_v_per_radps)
+    check(f.phase_resistance, m.phase_resistance_ohm)
+    check(f.no_load_current, m.no_load_current_a)
+
+
+def test_single_speed_no_load_current_not_observed(car):
+    df = syn.dyno_run(car.rear, seed=3, speeds_rpm=(3000,))
+    f = fit_motor_losses(df, kt=0.175)
+    assert f.no_load_current.status is FitStatus.NOT_OBSERVED
+    assert "speed span" in f.no_load_current.reason
+    assert f.phase_resistance.status is FitStatus.OK
+
+
+def test_ke_unknown(car, dyno):
+    f = fit_motor_losses(dyno["rear"]["shaft"])
+    assert f.no_load_current.status is FitStatus.NOT_OBSERVED and "Ke" in f.no_load_current.reason
+    assert f.phase_resistance.ok
+
+
+def test_no_dc_channels_or_only_wheel_runs(car, dyno):
+    f = fit_motor_losses(dyno["rear"]["shaft"].drop(columns="dc_current_a"), kt=0.175)
+    assert f.phase_resistance.status is FitStatus.NOT_OBSERVED
+    f = fit_motor_losses(DynoRun(dyno["rear"]["wheel"], measured_at="wheel", gear_ratio=4.5),
+                         kt=0.175)
+    assert f.no_load_current.status is FitStatus.NOT_OBSERVED and "wheel-hub" in f.no_load_current.reason

@@ -1,0 +1,93 @@
+import dataclasses
+
+import numpy as np
+import pytest
+
+from calibration.pack_resistance import (OcvCurve, estimate_capacity_ah, fit_pack_resistance,
+                                         fit_pack_resistance_ls, hat_basis)
+from calibration.results import FitStatus
+from tests.calibration import synthetic as syn
+
+K_SE = 3.0
+
+
+def check(r, truth, rel=0.10):
+    assert r.status is FitStatus.OK, r.reason
+    assert abs(r.value - truth) <= rel * truth, (r.value, truth)
+    assert abs(r.value - truth) <= K_SE * r.std_error, (r.value, truth, r.std_error)
+
+
+@pytest.fixture(scope="module")
+def pack_fit(car, track):
+    return fit_pack_resistance(track, capacity_ah=car.pack.capacity_ah)
+
+
+def test_both_methods_recover_r(car, pack_fit):
+    truth = car.pack.resistance_ohm
+    check(pack_fit.ls, truth)
+    check(pack_fit.kalman, truth)
+    assert pack_fit.agreement.status is FitStatus.OK and pack_fit.agreement.agree
+    assert pack_fit.kalman.diagnostics["gated_blocks"] > 0  # the voltage outliers were gated
+
+
+def test_ocv_monotone_and_close(car, track, pack_fit):
+    ocv = pack_fit.ocv
+    assert np.all(np.diff(ocv.ocv_v) >= -1e-6)
+    s = np.linspace(ocv.soc_knots[0], ocv.soc_knots[-1], 50)
+    # piecewise-linear on 0.05 knots vs the true curve: within 1 V of ~500 V
+    assert np.max(np.abs(ocv(s) - car.pack.ocv_v(s))) < 1.0
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_random_draws(seed):
+    rng = np.random.default_rng(seed)
+    pack = syn.PackTruth(cell_resistance_ohm=rng.uniform(0.004, 0.02),
+                         cells_parallel=int(rng.integers(3, 6)), soc0=rng.uniform(0.6, 0.95))
+    car = syn.CarTruth(pack=pack)
+    tr = syn.track_log(car, seed=seed, duration_s=150)
+    fit = fit_pack_resistance(tr, capacity_ah=pack.capacity_ah)
+    check(fit.ls, pack.resistance_ohm)
+    check(fit.kalman, pack.resistance_ohm)
+
+
+def test_no_current_variation_not_observed(car):
+    tr = syn.track_log(car, seed=3, duration_s=60, constant_current_a=60.0)
+    fit = fit_pack_resistance(tr, capacity_ah=car.pack.capacity_ah)
+    assert fit.ls.status is FitStatus.NOT_OBSERVED and "no current variation" in fit.ls.reason
+    assert fit.kalman.status is FitStatus.NOT_OBSERVED and "OCV" in fit.kalman.reason
+    assert not fit.agreement.agree
+
+
+def test_current_tracking_soc_not_identifiable():
+    # current grows as SOC falls, in lock-step: I·R is indistinguishable from the OCV slope
+    t = np.arange(0, 600, 0.1)
+    soc = 0.9 - 0.5 * t / t[-1]
+    i = 50 + 200 * (0.9 - soc)
+    v = 500 + 100 * soc - 0.3 * i + np.random.default_rng(0).normal(0, 0.3, t.size)
+    import pandas as pd
+    df = pd.DataFrame({"time_s": t, "pack_voltage_v": v, "pack_current_a": i, "soc": soc})
+    r = fit_pack_resistance_ls(df)
+    assert r.status is FitStatus.NOT_IDENTIFIABLE and "correlated" in r.reason
+
+
+def test_capacity_estimate_and_kf_without_capacity(car, track):
+    q, rel, note = estimate_capacity_ah(track)
+    assert q == pytest.approx(car.pack.capacity_ah, rel=0.05)
+    assert abs(q - car.pack.capacity_ah) <= 3 * rel * q
+    fit = fit_pack_resistance(track)
+    assert "coulomb count" in fit.kalman.diagnostics["capacity_note"]
+    check(fit.kalman, car.pack.resistance_ohm)
+
+
+def test_hat_basis_interpolates():
+    knots = np.array([0.2, 0.5, 0.9])
+    s = np.array([0.2, 0.35, 0.5, 0.9, 0.7])
+    B = hat_basis(s, knots)
+    o = np.array([3.0, 3.6, 4.1])
+    assert np.allclose(B @ o, OcvCurve(knots, o)(s))
+    assert np.allclose(B.sum(axis=1), 1.0)
+
+
+def test_plot(pack_fit):
+    ax = pack_fit.plot()
+    assert "pack R" in ax.get_title()

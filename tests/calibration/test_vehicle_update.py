@@ -1,0 +1,42 @@
+import math
+
+import pytest
+
+from calibration.results import FitResult, not_observed
+from calibration.vehicle_update import (VEHICLE_PARAMETERS, cell_resistance_from_pack,
+                                        vehicle_overrides)
+
+
+def ok(name, value, se=0.001):
+    return FitResult(name=name, value=value, unit="-", status="ok", std_error=se,
+                     ci=(value - 2 * se, value + 2 * se), n_samples=10, residual_rms=0.1)
+
+
+def test_only_ok_fits_become_overrides():
+    fits = {"rear.motor.kt_nm_per_a": ok("kt", 0.175),
+            "rear.motor.phase_current_limit_a": not_observed("lim", "A", "never limited"),
+            "regen_enabled": FitResult(name="regen", value=False, unit="bool", status="ok")}
+    up = vehicle_overrides(fits)
+    assert up.overrides == {"rear.motor.kt_nm_per_a": 0.175, "regen_enabled": False}
+    assert set(up.provenance) == set(fits)
+    p = up.provenance["rear.motor.phase_current_limit_a"]
+    assert p["status"] == "not_observed" and p["reason"] == "never limited" and not p["applied"]
+    assert up.provenance["rear.motor.kt_nm_per_a"]["ci"] == [pytest.approx(0.173), pytest.approx(0.177)]
+    assert up.hydra_overrides() == ["vehicle.rear.motor.kt_nm_per_a=0.175",
+                                    "vehicle.regen_enabled=false"]
+
+
+def test_unknown_key_rejected():
+    with pytest.raises(KeyError, match="rear.motor.kt"):
+        vehicle_overrides({"rear.motor.kt": ok("kt", 0.175)})
+    assert "accumulator.cell_resistance_ohm" in VEHICLE_PARAMETERS
+
+
+def test_cell_resistance_from_pack():
+    pack = ok("pack", 0.324, se=0.003)
+    cell = cell_resistance_from_pack(pack, cells_series=144, cells_parallel=4)
+    assert cell.value == pytest.approx(0.009) and cell.std_error == pytest.approx(0.003 / 36)
+    up = vehicle_overrides({"accumulator.cell_resistance_ohm": cell}, extra={"pack": pack})
+    assert up.overrides["accumulator.cell_resistance_ohm"] == pytest.approx(0.009)
+    assert not up.provenance["pack"]["applied"]
+    assert math.isclose(up.provenance["accumulator.cell_resistance_ohm"]["value"], 0.009)
