@@ -68,6 +68,25 @@ def motor_caps(p, speed_mps, kappa_1pm, v_dc, w):
 
 
 @njit(cache=True, inline="always")
+def voltage_binds(p, speed_mps, kappa_1pm, v_dc):
+    """True if some motor's back-EMF limit at DC voltage v_dc is below its current and power
+    caps (then the tire forces depend on the voltage)."""
+    r = p.radius_m
+    for axle in range(2):
+        if p.driven[axle] == 0.0 or p.ideal[axle] != 0.0 or p.flux_weak[axle] != 0.0:
+            continue
+        n = p.gear[axle]
+        for k in (2 * axle, 2 * axle + 1):
+            wm = abs(wheel_speed_mps(p, k, speed_mps, kappa_1pm)) / r * n
+            i_cap = p.i_max[axle]
+            if p.p_max[axle] > 0.0 and wm > 0.0:
+                i_cap = min(i_cap, p.p_max[axle] / wm / p.kt[axle])
+            if p.ke[axle] * wm + i_cap * p.r_phase[axle] >= v_dc:
+                return True
+    return False
+
+
+@njit(cache=True, inline="always")
 def tractive_forces(p, model, speed_mps, ax_mps2, ay_mps2, w):
     """Tire forces w[FX] = min(grip, drive) before any power limit, given the drive capacity
     already in w[MOTOR] (``motor_caps``). Returns the lateral utilisation (> 1: the turn cannot

@@ -23,7 +23,7 @@ from models.accumulator import current_for_power_a, max_power_w, ocv_v
 from models.aero import drag_n, downforce_n
 from models.drive import (FX, FZ, GRIP, I_PHASE, LIMIT, LIM_POWER, MOTOR, N_WORK_ROWS, P_DC,
                           P_LOSS, T_MOTOR, W_MOTOR, motor_caps, motor_states, power_scale,
-                          tractive_forces)
+                          tractive_forces, voltage_binds)
 from models.kernel import MODEL_CODES, PL_ELEC, pack
 from models.params import G_MPS2, Vehicle
 
@@ -114,6 +114,7 @@ def accel_kernel(p, model, dt, distance_m, tol, max_iter, v_tol, v_iter, out):
     elec = p.has_acc and (p.ideal[0] + p.ideal[1] < p.driven[0] + p.driven[1])
     ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc) if p.has_acc else 1e9
     v_dc = ocv
+    v_last = ocv
     bad = 0
     for i in range(n_max):
         limit_elec = math.inf
@@ -131,6 +132,10 @@ def accel_kernel(p, model, dt, distance_m, tol, max_iter, v_tol, v_iter, out):
             a, its, ok, k, cur, vt = _step_at_voltage(p, model, v, vm, ocv, limit_elec, guess,
                                                       tol, max_iter, w)
             hm = vm - vt
+            if abs(hm) > v_tol and not (voltage_binds(p, v, 0.0, vm)
+                                        or voltage_binds(p, v, 0.0, vt)):
+                hm = 0.0  # forces do not depend on V here: the terminal voltage is exact
+                vm = vt
             lo, hi = 0.5 * ocv, ocv
             h_lo, h_hi = 0.0, 0.0
             have_lo, have_hi = False, False
@@ -212,7 +217,10 @@ def accel_kernel(p, model, dt, distance_m, tol, max_iter, v_tol, v_iter, out):
         if elec:
             soc -= cur * dt / p.capacity_c
             ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc)
-            v_dc = ocv - cur * p.r_pack  # start of the next step's voltage iteration
+            v_new = ocv - cur * p.r_pack
+            # the next step's voltage iteration starts from a linear extrapolation
+            v_dc = 2.0 * v_new - v_last if i > 0 else v_new
+            v_last = v_new
         v = v + a * dt
         x = x + v * dt
     return n_max, bad

@@ -1,0 +1,44 @@
+"""Benchmark: one 75 m acceleration run after warm-up (numba compiled, cached on disk).
+
+    .venv/bin/python bench/bench_accel.py
+"""
+
+from __future__ import annotations
+
+import platform
+import statistics
+import time
+
+import numpy as np
+
+from models.kernel import MODEL_CODES, pack
+from models.solvers.accel import N_COLS, accel_kernel, run_accel
+from pipelines.config import load_vehicle
+
+
+def _time(fn, repeat: int = 200) -> tuple[float, float]:
+    fn()
+    samples = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        samples.append(time.perf_counter() - t0)
+    return statistics.median(samples), min(samples)
+
+
+def main() -> None:
+    print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}")
+    for name in ("wr217e", "traction_limit_80kw"):
+        v = load_vehicle(name)
+        p = pack(v)
+        out = np.empty((6000, N_COLS))
+        med, best = _time(lambda: run_accel(v))
+        kmed, kbest = _time(lambda: accel_kernel(p, MODEL_CODES["two_track"], 1e-3, 75.0, 1e-6, 50,
+                                                 0.02, 20, out))
+        steps = run_accel(v)["time_s"].size
+        print(f"{name:22s} run_accel median {med * 1e3:6.2f} ms (best {best * 1e3:.2f}); "
+              f"kernel only median {kmed * 1e3:6.2f} ms; {steps} steps")
+
+
+if __name__ == "__main__":
+    main()
