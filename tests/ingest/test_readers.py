@@ -167,3 +167,29 @@ def test_raw_can_formats_decode_through_the_dbc(tmp_path, outputs, suffix):
     assert m.columns["pack_current_a"][k] == pytest.approx(-20.0)
     assert m.columns["soc"][k] == pytest.approx(0.875)
     assert "hold onto 100 Hz" in m.provenance["soc"]["conversion"]
+
+
+def test_real_canedge_mf4_bus_log(tmp_path):
+    """A CANedge MF4 we did not write (CSS Electronics api-examples, MIT), J1939 DBC."""
+    from pipelines.ingest.mapping import map_table
+    from pipelines.ingest.profiles import load_profile
+    from pipelines.ingest.readers import read_file
+    from pipelines.ingest.testday import FileSpec
+    from pipelines.ingest.units import default_units
+    prof = load_profile("canedge_j1939", DATA / "profiles")
+    path = DATA / "canedge" / "00000001-60B621D9.MF4"
+    dbc = DATA / "canedge" / "CSS-Electronics-SAE-J1939-DEMO.dbc"
+    tab = read_file(FileSpec(path=path.name, abspath=path, logger=prof.name, dbc=dbc.name), prof, dbc)
+    assert tab.meta["can_frames"] > 0
+    m = map_table(tab, prof, default_units(), path.name)
+    assert m.provenance["speed_mps"]["source_unit"] == "km/h"
+    assert "km/h -> m/s" in m.provenance["speed_mps"]["conversion"]
+    # the sample's vehicle stands still (both signals are 0 throughout), over ~186 s of log
+    assert np.nanmax(np.abs(m.columns["speed_mps"])) == 0.0
+    # EngineSpeed arrives in bursts: the silences become NaN and are reported, not held
+    from pipelines.ingest.validate import check_gaps
+    check_gaps(m)
+    gaps = [p for p in m.problems if p.code == "nan_gap" and p.channel == "engine_speed_rpm"]
+    assert gaps and gaps[0].row_kind == "sample" and 0.1 < np.isnan(m.columns["engine_speed_rpm"]).mean() < 0.9
+    assert 180 < m.time_s[-1] - m.time_s[0] < 190
+    assert np.all(np.diff(m.time_s) > 0) and m.time_s[1] - m.time_s[0] == pytest.approx(0.1)
