@@ -1,0 +1,128 @@
+"""Events as functions ``vehicle -> dict of metrics``, and their registry.
+
+A study never calls a solver itself: it is given an ``Event`` (a registered metric function plus
+its settings) and calls ``event(vehicle)``. Metrics are flat floats in SI with units in their
+names (``time_s``, ``energy_terminal_wh``). ``accel`` is registered here; the lap events
+(autocross, endurance) register themselves with ``register_event`` the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from models.kernel import MODEL_CODES, pack
+from models.params import G_MPS2, Vehicle
+from models.solvers.accel import N_COLS, SimulationError, accel_kernel, column_names
+
+EventFn = Callable[..., dict]
+EVENTS: dict[str, EventFn] = {}
+
+
+def register_event(name: str) -> Callable[[EventFn], EventFn]:
+    """Decorator: register ``fn(vehicle, **settings) -> dict[str, float]`` as event ``name``."""
+    def deco(fn: EventFn) -> EventFn:
+        EVENTS[name] = fn
+        return fn
+    return deco
+
+
+@dataclass(frozen=True)
+class Event:
+    """A registered event with fixed settings; ``event(vehicle)`` returns its metrics."""
+
+    name: str
+    settings: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.name not in EVENTS:
+            raise ValueError(f"event {self.name!r}: expected one of {sorted(EVENTS)}")
+
+    def __call__(self, vehicle: Vehicle) -> dict:
+        return EVENTS[self.name](vehicle, **self.settings)
+
+    def key(self) -> dict:
+        """JSON-able identity of the event (part of every cache key)."""
+        return {"event": self.name, **{k: self.settings[k] for k in sorted(self.settings)}}
+
+
+def make_event(name: str, **settings: Any) -> Event:
+    """``Event`` for a registered name; settings are passed to its function on every call."""
+    return Event(name, dict(settings))
+
+
+def event_from_config(event_cfg: Mapping[str, Any], model: str | None = None) -> Event:
+    """``Event`` from a ``conf/event/<name>.yaml`` node (its ``name`` plus settings)."""
+    settings = {k: v for k, v in dict(event_cfg).items() if k != "name"}
+    if model is not None:
+        settings["model"] = model
+    return make_event(str(event_cfg["name"]), **settings)
+
+
+_COL = {name: i for i, name in enumerate(column_names())}
+_BUFFERS: dict[int, np.ndarray] = {}
+
+
+def _buffer(rows: int) -> np.ndarray:
+    """Reused trace buffer (allocating 30 s x 60 columns per run costs as much as the run)."""
+    buf = _BUFFERS.get(rows)
+    if buf is None:
+        _BUFFERS.clear()
+        buf = _BUFFERS[rows] = np.empty((rows, N_COLS))
+    return buf
+
+
+@register_event("accel")
+def accel_metrics(vehicle: Vehicle, distance_m: float = 75.0, dt_s: float = 1e-3,
+                  model: str = "two_track", max_time_s: float = 30.0, tol_mps2: float = 1e-6,
+                  max_iter: int = 100) -> dict:
+    """Standing-start straight (FSAE acceleration at 75 m) through the compiled solver kernel.
+
+    Same kernel, settings and finish interpolation as ``run_accel``, without building the trace
+    dict. Metrics: time_s, final_speed_mps, initial/peak_accel_g, peak_mech_power_kw,
+    peak_terminal_power_kw, energy_terminal_wh (NaN without a pack model), nonconverged_steps.
+    A car that never reaches the finish gets time_s = NaN and ``failed`` set.
+    """
+    if model not in MODEL_CODES:
+        raise ValueError(f"model = {model!r}: expected one of {sorted(MODEL_CODES)}")
+    p = pack(vehicle.validate())
+    out = _buffer(int(math.ceil(max_time_s / dt_s)) + 2)
+    rows, bad = accel_kernel(p, MODEL_CODES[model], float(dt_s), float(distance_m),
+                             float(tol_mps2), int(max_iter), 0.02, 20, out)
+    tr = out[:rows]
+    x = tr[:, _COL["distance_m"]]
+    if x[-1] < distance_m:
+        err = SimulationError(f"vehicle {vehicle.name!r} covered only {x[-1]:.2f} m of "
+                              f"{distance_m} m in {max_time_s} s")
+        return {"time_s": math.nan, "final_speed_mps": math.nan, "initial_accel_g": math.nan,
+                "peak_accel_g": math.nan, "peak_mech_power_kw": math.nan,
+                "peak_terminal_power_kw": math.nan, "energy_terminal_wh": math.nan,
+                "nonconverged_steps": float(bad), "failed": str(err)}
+    j = rows - 1
+    v = tr[:, _COL["speed_mps"]]
+    if j > 0:
+        frac = (distance_m - x[j - 1]) / (x[j] - x[j - 1])
+        t_fin = tr[j - 1, 0] + frac * dt_s
+        v_fin = v[j - 1] + frac * (v[j] - v[j - 1])
+    else:
+        t_fin = v_fin = 0.0
+    a = tr[:, _COL["accel_mps2"]]
+    elec = bool(p.has_acc and vehicle.has_motors)
+    p_term = tr[:, _COL["p_terminal_w"]]
+    return {
+        "time_s": float(t_fin),
+        "final_speed_mps": float(v_fin),
+        "initial_accel_g": float(a[0] / G_MPS2),
+        "peak_accel_g": float(a.max() / G_MPS2),
+        "peak_mech_power_kw": float(tr[:, _COL["p_mech_w"]].max() / 1e3),
+        "peak_terminal_power_kw": float(p_term.max() / 1e3) if elec else math.nan,
+        "energy_terminal_wh": float(p_term.sum() * dt_s / 3600.0) if elec else math.nan,
+        "nonconverged_steps": float(bad),
+    }
+
+
+__all__ = ["Event", "EVENTS", "register_event", "make_event", "event_from_config",
+           "accel_metrics"]
