@@ -6,8 +6,11 @@
 
    OCV is piecewise linear on SOC knots spanning the observed SOC (spacing ≥ ``knot_spacing``,
    at most ``max_knots``), its knot values fitted jointly with R under OCV non-decreasing in SOC
-   (``o_{j+1} ≥ o_j``) and ``0 ≤ R ≤ r_max_ohm``. Uncertainty: Huber M-estimator covariance of
-   the linearised problem (constraints ignored: conservative) with AR(1) inflation.
+   (``o_{j+1} ≥ o_j``) and ``0 ≤ R ≤ r_max_ohm``. At most ``max_samples`` samples (uniform
+   stride). The fit is repeated at half the knot spacing (``refine``); the finer one is
+   reported. Uncertainty: Huber M-estimator covariance of the linearised problem (constraints
+   ignored: conservative) with AR(1) inflation, plus |R_h − R_h/2| (OCV discretisation) in
+   quadrature.
 
 2. Kalman filter (``track_pack_resistance_kf``), filterpy ``ExtendedKalmanFilter`` on
    x = [SOC, R], per run, on block means at ``rate_hz``::
@@ -108,7 +111,8 @@ class PackResistanceFit:
 
 def fit_pack_resistance_ls(runs: Any, *, knot_spacing: float = 0.05, max_knots: int = 12,
                            min_current_std_a: float = 5.0, min_samples: int = 100,
-                           max_samples: int = 20000, r_max_ohm: float = 10.0,
+                           max_samples: int = 10000, r_max_ohm: float = 10.0,
+                           refine: bool = True,
                            max_correlation: float = 0.99, ci_level: float = 0.95,
                            name: str = "accumulator.pack_resistance_ohm") -> FitResult:
     """Joint cvxpy fit of R [Ω] and a monotone piecewise-linear OCV(SOC) (module docstring)."""
@@ -141,21 +145,36 @@ def fit_pack_resistance_ls(runs: Any, *, knot_spacing: float = 0.05, max_knots: 
                             f"{min_current_std_a} A, so I·R cannot be told from OCV",
                             n_rows=n_rows, diagnostics=diag, **common)
     lo, hi = float(s[idx].min()), float(s[idx].max())
-    n_int = int(np.clip(math.ceil((hi - lo) / knot_spacing), 1, max_knots - 1))
     if hi - lo < 1e-6:
         lo, hi = lo - 0.005, hi + 0.005
-    knots = np.linspace(lo, hi, n_int + 1)
-    B = hat_basis(s[idx], knots)
+
+    def solve(spacing: float, most_knots: int):
+        n_int = int(np.clip(math.ceil((hi - lo) / spacing), 1, most_knots - 1))
+        kn = np.linspace(lo, hi, n_int + 1)
+        k = kn.size
+        X = np.column_stack([hat_basis(s[idx], kn), -i[idx]])
+        A = np.zeros((k - 1, k + 1))
+        A[np.arange(k - 1), np.arange(k - 1)] = -1.0
+        A[np.arange(k - 1), np.arange(1, k)] = 1.0
+        lower = np.r_[np.full(k, -np.inf), 0.0]
+        upper = np.r_[np.full(k, np.inf), r_max_ohm]
+        return kn, X, huber_regression(X, v[idx], lower=lower, upper=upper, A_ge=A,
+                                       b_ge=np.zeros(k - 1))
+
+    # OCV discretisation error: fit at the knot spacing and at half of it; report the finer fit
+    # and add |R_h − R_h/2| to the std error in quadrature
+    knots_c, _, fit_c = solve(knot_spacing, max_knots)
+    if refine:
+        knots, X, fit = solve(knot_spacing / 2, 2 * max_knots)
+        disc = abs(float(fit.beta[-1]) - float(fit_c.beta[-1]))
+    else:
+        knots, X, fit = knots_c, None, fit_c
+        X = np.column_stack([hat_basis(s[idx], knots), -i[idx]])
+        disc = 0.0
     K = knots.size
-    X = np.column_stack([B, -i[idx]])
-    A = np.zeros((K - 1, K + 1))
-    A[np.arange(K - 1), np.arange(K - 1)] = -1.0
-    A[np.arange(K - 1), np.arange(1, K)] = 1.0
-    lower = np.r_[np.full(K, -np.inf), 0.0]
-    upper = np.r_[np.full(K, np.inf), r_max_ohm]
-    fit = huber_regression(X, v[idx], lower=lower, upper=upper, A_ge=A, b_ge=np.zeros(K - 1))
+    diag.update({"r_coarse_ohm": float(fit_c.beta[-1]), "discretisation_error_ohm": disc})
     r = float(fit.beta[-1])
-    se = float(fit.std_errors[-1])
+    se = math.hypot(float(fit.std_errors[-1]), disc)
     ocv = OcvCurve(knots, fit.beta[:K].copy())
     y_model = ocv(s) - i * r
     corr, j = max_abs_correlation(fit.correlation, K)
@@ -183,7 +202,8 @@ def fit_pack_resistance_ls(runs: Any, *, knot_spacing: float = 0.05, max_knots: 
                      residual_rms=float(np.sqrt(np.mean(fit.residuals**2))), n_samples=idx.size,
                      mask=mask, residuals=fit.residuals,
                      method="cvxpy Huber fit with monotone OCV; M-estimator covariance of the "
-                            "linearised problem, AR(1) inflation; Student-t CI",
+                            "linearised problem, AR(1) inflation, plus the knot-refinement "
+                            "change of R in quadrature; Student-t CI",
                      diagnostics=diag, y_model=y_model, **common)
 
 
