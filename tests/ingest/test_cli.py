@@ -1,0 +1,42 @@
+"""lapcal-ingest: thin CLI over ingest_testday."""
+import duckdb
+
+from pipelines.ingest_cli import main
+
+from .conftest import dyno_entry, dyno_frame, write_testday
+
+
+def _days(tmp_path):
+    raw = tmp_path / "raw"
+    for name, bad in (("d1", False), ("d2", True)):
+        root = raw / name
+        (root / "dyno").mkdir(parents=True)
+        df = dyno_frame()
+        if bad:
+            df = df.drop(columns=["phase_current_a"])
+        df.to_csv(root / "dyno" / "a.csv", index=False)
+        write_testday(root, [dyno_entry("dyno/a.csv", "a")])
+    return raw
+
+
+def test_all_test_days_are_ingested_and_summarised(tmp_path, capsys):
+    raw = _days(tmp_path)
+    cat = tmp_path / "catalog.duckdb"
+    rc = main(["--all", str(raw), "--processed", str(tmp_path / "p"), "--catalog", str(cat)])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "test day d1: 1 ingested" in out and "test day d2: 0 ingested, 0 unchanged, 1 failed" in out
+    assert "channel 'phase_current_a'" in out
+    con = duckdb.connect(str(cat), read_only=True)
+    assert con.execute("SELECT testday, run FROM runs").fetchall() == [("d1", "a")]
+    con.close()
+    # --strict turns recorded errors into a failing exit status; unchanged runs are skipped
+    rc = main([str(raw / "d1"), str(raw / "d2"), "--processed", str(tmp_path / "p"), "--catalog", str(cat),
+               "--strict", "-q"])
+    out = capsys.readouterr().out
+    assert rc == 1 and "d1: 0 ingested, 1 unchanged" in out
+
+
+def test_bad_arguments(tmp_path, capsys):
+    assert main([]) == 2
+    assert main([str(tmp_path / "nope")]) == 2
