@@ -1,4 +1,4 @@
-import dataclasses
+"""Controller current limit: peak, continuous, pulse curve, not-observed paths."""
 
 import numpy as np
 import pytest

@@ -1,3 +1,5 @@
+"""Binned efficiency map and its vectorised interpolator."""
+
 import numpy as np
 import pytest
 

@@ -1,3 +1,5 @@
+"""Phase resistance and no-load current from the dyno power balance."""
+
 import numpy as np
 import pytest
 

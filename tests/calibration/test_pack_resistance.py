@@ -1,4 +1,4 @@
-import dataclasses
+"""Pack resistance: cvxpy monotone-OCV fit and EKF recover R; excitation and collinearity checks."""
 
 import numpy as np
 import pytest

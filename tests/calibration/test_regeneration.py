@@ -1,4 +1,4 @@
-import numpy as np
+"""Regeneration detection: observed, not observed, too little braking."""
 
 from calibration.regeneration import detect_regeneration
 from calibration.results import FitStatus

@@ -1,3 +1,5 @@
+"""Result object, status rules, confidence intervals and comparison."""
+
 import math
 
 import numpy as np

@@ -1,4 +1,4 @@
-import dataclasses
+"""Kt recovery (guide values, random draws), saturation/transient rules, identifiability paths."""
 
 import numpy as np
 import pytest

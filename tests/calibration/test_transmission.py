@@ -1,3 +1,5 @@
+"""Transmission efficiency from paired dyno runs and from track logs; slip and comparison."""
+
 import dataclasses
 
 import numpy as np
@@ -9,7 +11,7 @@ from calibration.torque_constant import fit_torque_constant
 from calibration.transmission import (compare_transmission, fit_transmission_dyno,
                                       fit_transmission_track)
 from tests.calibration import synthetic as syn
-from tests.calibration.conftest import SPEEDS, track_vehicle
+from tests.calibration.conftest import track_vehicle
 
 K_SE = 3.0
 

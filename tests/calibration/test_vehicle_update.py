@@ -1,3 +1,5 @@
+"""Fit results to vehicle overrides and provenance."""
+
 import math
 
 import pytest
