@@ -2,6 +2,7 @@
 -> Parquet + catalog. One bad file never stops the other runs."""
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import shutil
@@ -64,10 +65,17 @@ class IngestReport:
         return "\n".join(lines)
 
 
-def sha256_file(path: Path, chunk: int = 1 << 20) -> str:
+def sha256_file(path: Path) -> str:
+    """SHA-256 of a file's bytes (cached while its size and mtime stay the same)."""
+    st = Path(path).stat()
+    return _sha256(str(path), st.st_size, st.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=4096)
+def _sha256(path: str, size: int, mtime_ns: int) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as fh:
-        while b := fh.read(chunk):
+        while b := fh.read(1 << 20):
             h.update(b)
     return h.hexdigest()
 
@@ -101,6 +109,8 @@ def ingest_testday(raw_dir: Path | str, processed_root: Path | str = "data/proce
     outdir = processed_root / manifest.testday
     staging = Path(tempfile.mkdtemp(prefix=".ingest-", dir=_mkdir(processed_root)))
     records: dict[str, dict] = {}
+    report.problems.extend(_duplicate_content(manifest))
+    mproblems = mproblems + [p for p in report.problems if p.code == "duplicate_content"]
     try:
         with catalog_mod.open_for_update(catalog_path) as cat:
             for rs in manifest.runs:
@@ -141,6 +151,21 @@ def ingest_testday(raw_dir: Path | str, processed_root: Path | str = "data/proce
         shutil.rmtree(staging, ignore_errors=True)
     report.elapsed_s = time.perf_counter() - t_start
     return report
+
+
+def _duplicate_content(manifest: Manifest) -> list[Problem]:
+    """A warning for each log listed twice under different names (same SHA-256)."""
+    seen: dict[str, str] = {}
+    out = []
+    for rs in manifest.runs:
+        for fs in rs.files:
+            h = sha256_file(fs.abspath)
+            if h in seen:
+                out.append(Problem("warning", "duplicate_content", f"same content (SHA-256 {h[:12]}…) as "
+                                   f"{seen[h]}: the log is listed twice", file=fs.path))
+            else:
+                seen[h] = fs.path
+    return out
 
 
 def _mkdir(p: Path) -> Path:
@@ -277,6 +302,11 @@ def _merge(mapped: list[MappedFile], problems: list[Problem]):
     step = float(np.median(np.diff(t)))
     for m in mapped[1:]:
         timeout = resample.default_timeout(m.time_s, step)
+        lo, hi = float(m.time_s[0]), float(m.time_s[-1])
+        if lo > t[0] + 1.0 or hi < t[-1] - 1.0:
+            problems.append(Problem("warning", "partial_overlap", f"covers {lo:.6g}-{hi:.6g} s of the run's "
+                                    f"{t[0]:.6g}-{t[-1]:.6g} s ({base.file} time base); outside that its channels "
+                                    "are NaN (check time_offset_s in testday.yaml)", file=m.file))
         for name, v in m.columns.items():
             if name in cols:
                 problems.append(Problem("warning", "duplicate_channel", f"channel also comes from {prov[name]['source_file']}; "

@@ -136,3 +136,36 @@ def test_parquet_metadata_carries_run_attributes_and_provenance(tmp_path, output
     assert meta["files"][0]["sha256"] == hashlib.sha256((root / "dyno" / "a.csv").read_bytes()).hexdigest()
     with pytest.raises(ValueError):
         load_run(outputs[0], "day", "../a")
+
+
+def test_same_log_listed_twice_is_flagged(tmp_path, outputs):
+    root = _day(tmp_path / "day", runs=("a",))
+    (root / "dyno" / "copy.csv").write_bytes((root / "dyno" / "a.csv").read_bytes())
+    write_testday(root, [dyno_entry("dyno/a.csv", "a"), dyno_entry("dyno/copy.csv", "copy")])
+    rep = ingest_testday(root, *outputs)
+    (p,) = [p for p in rep.problems if p.code == "duplicate_content"]
+    assert p.file == "dyno/copy.csv" and "dyno/a.csv" in p.message
+    con = duckdb.connect(str(outputs[1]), read_only=True)
+    assert con.execute("SELECT count(*) FROM problems WHERE code = 'duplicate_content'").fetchone()[0] == 1
+    con.close()
+
+
+def test_second_file_of_a_run_is_merged_on_the_first_files_time_base(tmp_path, outputs):
+    root = tmp_path / "day"
+    (root / "dyno").mkdir(parents=True)
+    df = dyno_frame()
+    df.drop(columns=["motor_speed_rpm"]).to_csv(root / "dyno" / "main.csv", index=False)
+    slow = df[["time_s", "motor_speed_rpm"]].iloc[::4].copy()
+    slow["time_s"] = slow["time_s"] - 0.5  # this logger started 0.5 s later
+    slow.iloc[5:].to_csv(root / "dyno" / "speed.csv", index=False)
+    write_testday(root, [dyno_entry("dyno/main.csv", "a"), dyno_entry("dyno/speed.csv", "a", time_offset_s=0.5)])
+    rep = ingest_testday(root, *outputs)
+    assert rep.by_status("ingested") == ["a"], rep.summary()
+    out, meta = load_run(outputs[0], "day", "a")
+    assert len(out) == len(df)
+    inside = slice(20, 197)  # 0.20-1.96 s: the second logger's span
+    np.testing.assert_allclose(out["motor_speed_rpm"][inside], np.interp(df["time_s"][inside], slow["time_s"][5:] + 0.5,
+                                                                         slow["motor_speed_rpm"][5:]))
+    assert out["motor_speed_rpm"][:20].isna().all() and out["motor_speed_rpm"][197:].isna().all()  # not extrapolated
+    assert "linear onto dyno/main.csv time base" in meta["channels"]["motor_speed_rpm"]["conversion"]
+    assert any(p.code == "partial_overlap" and p.file == "dyno/speed.csv" for p in rep.problems)
