@@ -303,7 +303,7 @@ def _merge(mapped: list[MappedFile], problems: list[Problem]):
     for m in mapped[1:]:
         timeout = resample.default_timeout(m.time_s, step)
         lo, hi = float(m.time_s[0]), float(m.time_s[-1])
-        if lo > t[0] + 1.0 or hi < t[-1] - 1.0:
+        if lo > t[0] + 5 * step or hi < t[-1] - 5 * step:
             problems.append(Problem("warning", "partial_overlap", f"covers {lo:.6g}-{hi:.6g} s of the run's "
                                     f"{t[0]:.6g}-{t[-1]:.6g} s ({base.file} time base); outside that its channels "
                                     "are NaN (check time_offset_s in testday.yaml)", file=m.file))

@@ -2,6 +2,7 @@
 DBC by asammdf's own ``extract_bus_logging`` (vectorised per message)."""
 from __future__ import annotations
 
+import gc
 import logging
 
 import numpy as np
@@ -29,6 +30,7 @@ def read_mf4(path, profile, file: str, dbc_path=None, dbc_file: str | None = Non
     try:
         mdf = MDF(str(path))
     except Exception as exc:
+        gc.collect()  # asammdf leaves a half-built MDF behind; collect it here, not in someone else's code
         raise error("corrupt_file", f"not a readable MF4 file: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
                     file=file) from None
     meta = {"mdf_version": str(mdf.version)}
