@@ -26,10 +26,11 @@ class StructureCheck:
     relative: float  # |worst median| / RMS(model)
     bin_centres: np.ndarray
     bin_medians: np.ndarray
+    covariate: str = "the prediction"
 
     def describe(self, unit: str) -> str:
         return (f"residual structure: median residual {self.worst_bin_median:.3g} {unit} in one "
-                f"bin of the prediction ({self.worst_bin_z:.1f} std errors, "
+                f"bin of {self.covariate} ({self.worst_bin_z:.1f} std errors, "
                 f"{100 * self.relative:.1f} % of the RMS prediction)")
 
 
@@ -95,3 +96,16 @@ def collinearity(X: np.ndarray, j: int) -> float:
     ss_res = float(np.sum((y - others @ coef) ** 2))
     ss_tot = float(np.sum((y - y.mean()) ** 2))
     return 1.0 - ss_res / ss_tot if ss_tot > 0 else 1.0
+
+
+def worst_structure(residuals: np.ndarray, model: np.ndarray,
+                    covariates: dict[str, np.ndarray], **kw) -> StructureCheck:
+    """``residual_structure`` against each named covariate; the flagged (or largest) one."""
+    checks = []
+    for name, cov in covariates.items():
+        c = residual_structure(residuals, cov, model, **kw)
+        checks.append(StructureCheck(c.flagged, c.worst_bin_median, c.worst_bin_z, c.relative,
+                                     c.bin_centres, c.bin_medians, name))
+    flagged = [c for c in checks if c.flagged]
+    pool = flagged or checks
+    return max(pool, key=lambda c: c.relative)

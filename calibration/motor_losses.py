@@ -1,9 +1,13 @@
 """Motor (+ controller) losses from the DC-vs-mechanical power balance of shaft dyno runs.
 
-The guide's loss model, Loss = I²·R_phase + V_backEMF·I0 with V_backEMF = Ke·ω, plus a constant
-inverter/auxiliary loss P0::
+The guide's loss model, Loss = I²·R_phase + V_backEMF·I0 with V_backEMF = Ke·ω, plus the
+inverter: a constant P0 and a part proportional to the power, k·T·ω (an inverter efficiency
+η_inv makes k ≈ 1/η_inv − 1)::
 
-    P_dc − T_shaft·ω = R · I² + (Ke·I0) · ω + P0          (linear least squares, Huber loss)
+    P_dc − T_shaft·ω = R · I² + (Ke·I0) · ω + P0 + k · T_shaft·ω   (least squares, Huber loss)
+
+With an inverter efficiency the fitted R and I0 are the motor's over η_inv (the DC-side view the
+simulator's loss model takes when it has no inverter term); k and P0 are reported beside them.
 
 with P_dc = V_dc · I_dc, I the RMS phase current (R is the lumped resistance of the simulator's
 contract: copper loss = I_rms² · R), ω [rad/s]. I0 = (Ke·I0)/Ke with Ke given, or Ke = Kt from a
@@ -14,7 +18,8 @@ P_dc − T_shaft·ω), so I0 includes it.
 Samples: steady (``runs.steady_mask``), motoring (T·ω > ``min_mech_power_w``), shaft runs only
 (a wheel-hub torque includes the transmission loss). ``not_observed`` when the DC channels are
 missing, or for R / I0 when the current / speed does not vary enough; ``not_identifiable`` on a
-bound (R, I0 ≥ 0) or |corr| > ``max_correlation`` with another coefficient.
+bound (R, I0 ≥ 0), |corr| > ``max_correlation`` with another coefficient, or residual structure
+against the prediction, the current or the speed (``identifiability.worst_structure``).
 Uncertainty: Huber M-estimator covariance with AR(1) inflation; Student-t CI.
 """
 
@@ -26,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from calibration.identifiability import max_abs_correlation, residual_structure
+from calibration.identifiability import max_abs_correlation, worst_structure
 from calibration.results import FitResult, FitStatus, not_observed, t_interval
 from calibration.robust_regression import huber_regression
 from calibration.runs import RPM_TO_RADPS, as_runs, column, require, steady_mask
@@ -39,8 +44,9 @@ _COLS = ["time_s", "motor_speed_rpm", "shaft_torque_nm", "phase_current_a", "dc_
 class MotorLossFit:
     phase_resistance: FitResult  # Ω, copper loss = I_rms² · R
     no_load_current: FitResult  # A, speed loss = Ke · ω · I0
-    inverter_loss_w: float
-    speed_loss_w_per_radps: float
+    inverter_loss_w: float  # constant P0
+    speed_loss_w_per_radps: float  # Ke·I0
+    inverter_loss_fraction: float = math.nan  # k: loss proportional to mechanical power
 
     def plot(self, ax=None):
         """Measured loss vs the fitted loss model (the shared scatter of both results)."""
@@ -49,6 +55,7 @@ class MotorLossFit:
 
 def fit_motor_losses(runs: Any, *, ke_v_per_radps: float | None = None,
                      kt: FitResult | float | None = None, fit_inverter_loss: bool = True,
+                     fit_inverter_fraction: bool = True,
                      min_mech_power_w: float = 200.0, min_current_span_a: float = 50.0,
                      min_speed_span_radps: float = 100.0, min_samples: int = 100,
                      max_correlation: float = 0.995, ci_level: float = 0.95,
@@ -62,13 +69,13 @@ def fit_motor_losses(runs: Any, *, ke_v_per_radps: float | None = None,
         return MotorLossFit(not_observed(r_name, "ohm", why, n_rows=n_rows, **kw),
                             not_observed(i_name, "A", why, n_rows=n_rows, **kw), math.nan, math.nan)
 
-    ys, i2s, ws, masks = [], [], [], []
+    ys, i2s, ws, pms, masks = [], [], [], [], []
     for run in all_runs:
         df = run.data
         n = len(df)
         if run.measured_at != "shaft" or require(df, _COLS):
             masks.append(np.zeros(n, bool))
-            for lst in (ys, i2s, ws):
+            for lst in (ys, i2s, ws, pms):
                 lst.append(np.full(n, np.nan))
             continue
         t = column(df, "time_s")
@@ -79,12 +86,14 @@ def fit_motor_losses(runs: Any, *, ke_v_per_radps: float | None = None,
         ok, _ = steady_mask(t, i, w, **steady_kw)
         ok &= (p_mech > min_mech_power_w) & np.isfinite(p_dc) & np.isfinite(p_mech)
         masks.append(ok); ys.append(p_dc - p_mech); i2s.append(i**2); ws.append(w)
+        pms.append(p_mech)
     mask = np.concatenate(masks) if masks else np.zeros(0, bool)
     if mask.sum() < min_samples:
         return both_not_observed(
             f"only {int(mask.sum())} steady motoring samples with DC power from shaft runs "
             f"(need {min_samples}; wheel-hub runs and runs without {_COLS} are not used)")
     y_all, i2_all, w_all = np.concatenate(ys), np.concatenate(i2s), np.concatenate(ws)
+    pm_all = np.concatenate(pms)
     y, i2, w = y_all[mask], i2_all[mask], w_all[mask]
     i_span = float(np.ptp(np.sqrt(i2)))
     w_span = float(np.ptp(w))
@@ -95,6 +104,8 @@ def fit_motor_losses(runs: Any, *, ke_v_per_radps: float | None = None,
         cols.append(w); names.append("c")
     if fit_inverter_loss:
         cols.append(np.ones(y.size)); names.append("p0")
+    if fit_inverter_fraction:
+        cols.append(pm_all[mask]); names.append("k")
     common = dict(x=np.sqrt(i2_all), y=y_all, xlabel="phase current [A RMS]",
                   ylabel="P_dc − T·ω [W]", ci_level=ci_level)
     if not {"r", "c"} & set(names):
@@ -102,7 +113,7 @@ def fit_motor_losses(runs: Any, *, ke_v_per_radps: float | None = None,
                                  f"span {w_span:.0f} rad/s < {min_speed_span_radps} rad/s",
                                  **common)
     X = np.column_stack(cols)
-    lower = np.array([0.0 if nm in ("r", "c") else -np.inf for nm in names])
+    lower = np.array([0.0 if nm in ("r", "c", "k") else -np.inf for nm in names])
     fit = huber_regression(X, y, lower=lower)
     beta = dict(zip(names, fit.beta))
     se = dict(zip(names, fit.std_errors))
@@ -110,8 +121,10 @@ def fit_motor_losses(runs: Any, *, ke_v_per_radps: float | None = None,
     for nm, col in (("r", i2_all), ("c", w_all)):
         if nm in beta:
             y_model += beta[nm] * col
-    y_model += beta.get("p0", 0.0)
-    sc = residual_structure(fit.residuals, np.sqrt(i2), y_model[mask])
+    y_model += beta.get("p0", 0.0) + beta.get("k", 0.0) * pm_all
+    sc = worst_structure(fit.residuals, y_model[mask],
+                         {"the prediction": y_model[mask], "phase current": np.sqrt(i2),
+                          "speed": w})
     diag = {"coefficients": beta, "std_errors": se, "solver": fit.solver, "ar1": fit.ar1,
             "structure": sc, "current_span_a": i_span, "speed_span_radps": w_span}
     method = "Huber regression of the power balance; M-estimator covariance, AR(1); Student-t CI"
@@ -158,4 +171,4 @@ def fit_motor_losses(runs: Any, *, ke_v_per_radps: float | None = None,
         i0_res = result("c", i_name, "A", i0, i0_se,
                         f"speed span {w_span:.0f} rad/s < {min_speed_span_radps} rad/s")
     return MotorLossFit(r_res, i0_res, float(beta.get("p0", math.nan)),
-                        float(beta.get("c", math.nan)))
+                        float(beta.get("c", math.nan)), float(beta.get("k", math.nan)))

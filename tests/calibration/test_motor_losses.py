@@ -58,3 +58,12 @@ def test_no_dc_channels_or_only_wheel_runs(car, dyno):
     f = fit_motor_losses(DynoRun(dyno["rear"]["wheel"], measured_at="wheel", gear_ratio=4.5),
                          kt=0.175)
     assert f.no_load_current.status is FitStatus.NOT_OBSERVED and "wheel-hub" in f.no_load_current.reason
+
+
+def test_unmodelled_windage_is_residual_structure(car, dyno):
+    df = dyno["rear"]["shaft"].copy()
+    w = df["motor_speed_rpm"].to_numpy() * 2 * np.pi / 60
+    df["dc_current_a"] += 0.002 * w**2 / df["dc_voltage_v"]  # windage ∝ ω² is not in the model
+    f = fit_motor_losses(df, kt=0.175)
+    assert f.no_load_current.status is FitStatus.NOT_IDENTIFIABLE
+    assert "residual structure" in f.no_load_current.reason
