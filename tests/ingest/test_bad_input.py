@@ -7,8 +7,6 @@ from pipelines.ingest import ingest_testday
 
 from .conftest import dyno_entry, dyno_frame, write_testday
 
-# asammdf leaves a half-built MDF object behind when it rejects a corrupt file
-pytestmark = pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
 
 
 def _day(tmp_path, bad_name, bad_text=None, bad_bytes=None, logger="canonical_csv"):

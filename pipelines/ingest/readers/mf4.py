@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gc
 import logging
+import sys
 
 import numpy as np
 
@@ -22,17 +23,30 @@ def _is_bus_logging(mdf) -> bool:
     return False
 
 
+def _open(MDF, path):
+    """(MDF, None) or (None, reason). asammdf leaves a half-built MDF behind when it rejects a
+    file, whose ``__del__`` then fails; it is collected here, with that known noise muted."""
+    try:
+        return MDF(str(path)), None
+    except Exception as exc:
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    hook = sys.unraisablehook
+    sys.unraisablehook = lambda unraisable: None
+    try:
+        gc.collect()
+    finally:
+        sys.unraisablehook = hook
+    return None, why
+
+
 def read_mf4(path, profile, file: str, dbc_path=None, dbc_file: str | None = None):
     """Read an MF4 file into a RawTable (s); bus-logging files need a DBC."""
     from asammdf import MDF
     logging.getLogger("asammdf").setLevel(logging.ERROR)
     problems: list[Problem] = []
-    try:
-        mdf = MDF(str(path))
-    except Exception as exc:
-        gc.collect()  # asammdf leaves a half-built MDF behind; collect it here, not in someone else's code
-        raise error("corrupt_file", f"not a readable MF4 file: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
-                    file=file) from None
+    mdf, why = _open(MDF, path)
+    if mdf is None:
+        raise error("corrupt_file", f"not a readable MF4 file: {why}", file=file)
     meta = {"mdf_version": str(mdf.version)}
     try:
         meta["start_time"] = mdf.header.start_time.isoformat()
