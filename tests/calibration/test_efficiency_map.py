@@ -71,3 +71,10 @@ def test_not_observed_without_shaft_runs(dyno):
 def test_plot(emap):
     ax = emap.plot()
     assert ax.get_xlabel() == "speed [rad/s]"
+
+
+def test_efficiency_above_one_not_identifiable(dyno):
+    df = dyno["rear"]["shaft"].copy()
+    df["shaft_torque_nm"] *= 1.2  # a torque-sensor scale error: mechanical > electrical power
+    r = fit_efficiency_map(df, n_torque_bins=8, n_speed_bins=6)
+    assert r.status is FitStatus.NOT_IDENTIFIABLE and "> 1" in r.reason

@@ -91,3 +91,11 @@ def test_hat_basis_interpolates():
 def test_plot(pack_fit):
     ax = pack_fit.plot()
     assert "pack R" in ax.get_title()
+
+
+def test_kf_capacity_unknown_on_short_log(car, track):
+    short = track[track["time_s"] < 15.0]
+    fit = fit_pack_resistance(short)
+    assert fit.ls.ok
+    assert fit.kalman.status is FitStatus.NOT_OBSERVED and "capacity unknown" in fit.kalman.reason
+    assert fit.agreement.status is FitStatus.NOT_OBSERVED

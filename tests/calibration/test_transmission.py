@@ -104,3 +104,9 @@ def test_track_not_observed(car, kt_fits, track):
     assert r.status is FitStatus.NOT_OBSERVED and "accel_long_mps2" in r.reason
     r = fit_transmission_track(track, veh, {"rear": kt_fits["rear"]})
     assert r.status is FitStatus.NOT_OBSERVED and "front" in r.reason
+
+
+def test_dyno_wrong_gear_ratio_not_identifiable(car, dyno):
+    # metadata says 3.5:1 for a 4.5:1 hub: η comes out above 1, which no transmission does
+    r = fit_transmission_dyno(dyno["rear"]["shaft"], dyno["rear"]["wheel"], gear_ratio=3.5)
+    assert r.status is FitStatus.NOT_IDENTIFIABLE and "> 1" in r.reason
