@@ -1,7 +1,7 @@
 """Ingest benchmarks (figures printed; no asserts): ``.venv/bin/python bench/bench_ingest.py``.
 
 1. CAN decode throughput of the vectorised DBC decoder (target >= 1 million frames/s), with
-   cantools' per-frame decode for scale.
+   cantools' per-frame decode for scale; candump reading, vectorised vs python-can.
 2. The demo test day (dyno runs + 20 endurance laps of ~0.9 km, driven by the synthetic
    kinematic lap of the tests until the lap simulator is plugged in) ingested from clean
    (target <= 10 s on the 2-core machine), and again when nothing changed.
@@ -65,6 +65,26 @@ def bench_decode(n: int = 2_000_000, repeat: int = 5) -> None:
     print(f"CAN encode (demo generator), one message id: {n / (time.perf_counter() - t0) / 1e6:.1f} M frames/s")
 
 
+def bench_candump_read(n: int = 300_000) -> None:
+    """candump .log reading: the vectorised Arrow parser vs python-can's reader."""
+    from pipelines.ingest.readers.can_log import read_candump_vectorised, read_frames
+    _, _, t, ids, data = can_frames(n, seed=1)
+    with tempfile.TemporaryDirectory() as tmp:
+        p = Path(tmp) / "bus.log"
+        with open(p, "w") as fh:
+            for ti, i, d in zip(t, ids, data):
+                fh.write(f"({1.7e9 + ti:.6f}) can0 {int(i):03X}#{bytes(d).hex().upper()} R\n")
+        read_candump_vectorised(p, p.name)  # warm-up
+        t0 = time.perf_counter()
+        fast = read_candump_vectorised(p, p.name)
+        tf = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        read_frames(p, p.name)
+        tp = time.perf_counter() - t0
+    print(f"candump .log read: vectorised {n / tf / 1e6:.2f} M frames/s, python-can {n / tp / 1e3:.0f} k frames/s "
+          f"({len(fast[0]):,} frames)")
+
+
 def bench_demo_ingest() -> None:
     from tests.ingest.kinematic_lap import kinematic_lap
     with tempfile.TemporaryDirectory() as tmp:
@@ -93,4 +113,5 @@ def bench_demo_ingest() -> None:
 
 if __name__ == "__main__":
     bench_decode()
+    bench_candump_read()
     bench_demo_ingest()

@@ -193,3 +193,20 @@ def test_real_canedge_mf4_bus_log(tmp_path):
     assert gaps and gaps[0].row_kind == "sample" and 0.1 < np.isnan(m.columns["engine_speed_rpm"]).mean() < 0.9
     assert 180 < m.time_s[-1] - m.time_s[0] < 190
     assert np.all(np.diff(m.time_s) > 0) and m.time_s[1] - m.time_s[0] == pytest.approx(0.1)
+
+
+def test_vectorised_candump_parser_agrees_with_python_can(tmp_path):
+    from pipelines.ingest.readers.can_log import read_candump_vectorised, read_frames
+    lines = ["(1700000000.000000) can0 123#DEADBEEF", "(1700000000.001000) can0 1ABCDEF0#0102 R",
+             "(1700000000.002000) can0 123#R", "(1700000000.003000) can0 20000080#0000000000000000",
+             "(1700000000.004000) can1 7FF#", "(1700000000.005500) can0 0C8#0011223344556677 T"]
+    p = tmp_path / "x.log"
+    p.write_text("\n".join(lines) + "\n")
+    fast, ref = read_candump_vectorised(p, "x.log"), read_frames(p, "x.log")
+    assert fast is not None
+    for a, b in zip(fast[:5], ref[:5]):
+        np.testing.assert_array_equal(a, b)
+    assert fast[1].tolist() == [0x123, 0x1ABCDEF0, 0x7FF, 0x0C8] and fast[3].tolist() == [4, 2, 0, 8]
+    fd = tmp_path / "fd.log"
+    fd.write_text("(1700000000.000000) can0 123##1DEADBEEF\n")
+    assert read_candump_vectorised(fd, "fd.log") is None  # CAN FD: python-can reads it instead

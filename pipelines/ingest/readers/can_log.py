@@ -51,13 +51,91 @@ def read_frames(path, file: str):
             np.asarray(dlcs, np.uint8), data, problems)
 
 
+_HEX = np.full(256, 255, np.uint8)
+for _i, _c in enumerate(b"0123456789ABCDEF"):
+    _HEX[_c] = _i
+for _i, _c in enumerate(b"abcdef"):
+    _HEX[_c] = 10 + _i
+CAN_ERR_FLAG = 0x20000000
+
+
+def _fixed_width_bytes(arr, width: int) -> np.ndarray:
+    """uint8[N, width] view of an Arrow string array whose every value is ``width`` bytes."""
+    import pyarrow as pa
+    arr = pa.concat_arrays(arr.chunks) if isinstance(arr, pa.ChunkedArray) else arr
+    offsets = np.frombuffer(arr.buffers()[1], np.int32)[arr.offset: arr.offset + len(arr) + 1]
+    if not np.all(np.diff(offsets) == width):
+        raise ValueError("not fixed width")
+    buf = np.frombuffer(arr.buffers()[2], np.uint8)
+    return buf[offsets[0]: offsets[-1]].reshape(len(arr), width)
+
+
+def read_candump_vectorised(path, file: str):
+    """candump ``-l`` log (``(ts) iface ID#DATA [R|T]``) parsed with Arrow/numpy array
+    operations (many times python-can's per-line reader).
+
+    Returns the same arrays as :func:`read_frames`, or None when the file holds anything this
+    fast path does not handle (CAN FD ``##``, odd columns or characters): the caller then reads
+    it with python-can. Remote frames and error frames are skipped, as python-can does.
+    """
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.csv as pacsv
+    try:  # one column per line (no tabs or quotes in candump), split on spaces by Arrow
+        tab = pacsv.read_csv(path, read_options=pacsv.ReadOptions(column_names=["line"]),
+                             parse_options=pacsv.ParseOptions(delimiter="\t", quote_char=False),
+                             convert_options=pacsv.ConvertOptions(column_types={"line": pa.string()}))
+        fields = pc.split_pattern(tab.column("line"), " ")
+        nf = pc.list_value_length(fields)
+        if not pc.all(pc.or_(pc.equal(nf, 3), pc.equal(nf, 4))).as_py():
+            return None
+    except (pa.ArrowInvalid, ValueError):
+        return None
+    if tab.num_rows == 0:
+        return None
+    ts_s, frame = pc.list_element(fields, 0), pc.list_element(fields, 2)
+    try:
+        if not (pc.all(pc.starts_with(ts_s, "(")).as_py() and pc.all(pc.ends_with(ts_s, ")")).as_py()):
+            return None
+        ts = pc.cast(pc.utf8_slice_codeunits(ts_s, 1, -1), pa.float64()).to_numpy()
+        parts = pc.split_pattern(frame, "#", max_splits=1)
+        if not pc.all(pc.equal(pc.list_value_length(parts), 2)).as_py():
+            return None
+        ids_s = pc.list_element(parts, 0)
+        rest = pc.list_element(parts, 1)
+        if pc.any(pc.starts_with(rest, "#")).as_py() or pc.max(pc.utf8_length(ids_s)).as_py() > 8:
+            return None  # CAN FD
+        remote = pc.starts_with(pc.utf8_upper(rest), "R").to_numpy(zero_copy_only=False)
+        rest = pc.if_else(pc.starts_with(pc.utf8_upper(rest), "R"), "", rest)
+        ext = pc.greater(pc.utf8_length(ids_s), 3).to_numpy(zero_copy_only=False)
+        nlen = pc.utf8_length(rest).to_numpy(zero_copy_only=False)
+        if np.any(nlen % 2) or nlen.max(initial=0) > 16:
+            return None
+        idn = _HEX[_fixed_width_bytes(pc.utf8_lpad(ids_s, 8, "0"), 8)]
+        nib = _HEX[_fixed_width_bytes(pc.utf8_rpad(rest, 16, "0"), 16)]
+    except (pa.ArrowInvalid, ValueError):
+        return None
+    if (idn == 255).any() or (nib == 255).any():
+        return None
+    ids = np.zeros(len(ts), np.uint64)
+    for k in range(8):
+        ids = (ids << np.uint64(4)) | idn[:, k].astype(np.uint64)
+    ids = ids.astype(np.uint32)
+    keep = ~remote & ((ids & CAN_ERR_FLAG) == 0)
+    data = np.zeros((len(ts), 64), np.uint8)
+    data[:, :8] = (nib[:, 0::2] << 4) | nib[:, 1::2]
+    dlc = (nlen // 2).astype(np.uint8)
+    return ts[keep], ids[keep], ext[keep], dlc[keep], data[keep], []
+
+
 def read_can_log(path, profile, file: str, dbc_path=None, dbc_file: str | None = None):
     """Decode a raw CAN log into a RawTable on a uniform grid (``profile.resample_hz``, default 100 Hz)."""
     if dbc_path is None:
         raise error("missing_dbc", "a raw CAN log needs a DBC (set 'dbc' in testday.yaml or the logger profile)",
                     file=file)
     db = load_dbc(dbc_path, dbc_file or str(dbc_path))
-    t, ids, ext, dlc, data, problems = read_frames(path, file)
+    fast = read_candump_vectorised(path, file) if path.suffix.lower() == ".log" else None
+    t, ids, ext, dlc, data, problems = fast if fast is not None else read_frames(path, file)
     if len(t) == 0:
         raise error("no_data", "no CAN data frames", file=file)
     if np.any(np.diff(t) < 0):
