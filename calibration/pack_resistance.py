@@ -331,7 +331,7 @@ def track_pack_resistance_kf(runs: Any, *, ocv: OcvCurve, capacity_ah: float,
                      residual_rms=float(np.sqrt(np.mean(resid**2))), n_samples=int(mask.sum()),
                      mask=mask, residuals=resid,
                      method=f"filterpy EKF on [SOC, R] at {rate_hz} Hz; end-of-run posterior, "
-                            "runs combined by inverse variance; normal CI",
+                            "runs combined by inverse variance, AR(1)-inflated; normal CI",
                      diagnostics={"per_run": ests, "capacity_ah": capacity_ah, "gated_blocks": gated,
                                   "innovation_ar1": rho,
                                   "meas_std_v": meas_std_v},

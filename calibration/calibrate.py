@@ -1,0 +1,144 @@
+"""All fits of a test day in one call: the library side of the calibrate stage.
+
+``calibrate(inputs, options)`` runs, per axle, Kt (shaft runs), the current limit (dyno runs and
+the axle's track corners), the dyno transmission efficiency (shaft vs wheel-hub runs), motor
+losses and the efficiency map (shaft runs); on the track logs the track transmission efficiency,
+pack resistance (least squares and EKF) and regeneration; then the dotted-path overrides.
+
+``options`` maps a fit to the keyword arguments of its function (the Hydra group
+``calibration.<fit>.<kwarg>``, e.g. ``calibration.kt.max_current_a=150``): ``kt``,
+``current_limit``, ``transmission_dyno``, ``transmission_track``, ``pack``, ``regen``,
+``motor_losses``, ``efficiency_map``. An unknown fit name is an error.
+
+Choices recorded in the provenance: an axle's ``transmission_efficiency`` is the dyno value when
+that fit is ok, else the track value (one η for both axles, torque-share weighted) when that is
+ok — its ``method`` then says so; ``accumulator.cell_resistance_ohm`` is the least-squares pack R
+converted with the cell counts (the EKF value and the agreement are in ``extras`` /
+``comparisons``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import pandas as pd
+
+from calibration.current_limit import CurrentLimitFit, fit_current_limit
+from calibration.efficiency_map import fit_efficiency_map
+from calibration.motor_losses import fit_motor_losses
+from calibration.pack_resistance import fit_pack_resistance
+from calibration.regeneration import detect_regeneration
+from calibration.results import Agreement, FitResult
+from calibration.runs import FRONT, REAR, DynoRun, TrackVehicle, corner_view
+from calibration.torque_constant import fit_torque_constant
+from calibration.transmission import (compare_transmission, fit_transmission_dyno,
+                                      fit_transmission_track)
+from calibration.vehicle_update import VehicleUpdate, cell_resistance_from_pack, vehicle_overrides
+
+FITS = ("kt", "current_limit", "transmission_dyno", "transmission_track", "pack", "regen",
+        "motor_losses", "efficiency_map")
+
+
+@dataclass(frozen=True)
+class AxleInputs:
+    """One axle's dyno runs (``DynoRun``, shaft and wheel hub) and design constants."""
+
+    dyno_runs: Sequence[DynoRun] = ()
+    gear_ratio: float | None = None
+    kt_design_nm_per_a: float | None = None
+    corners: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class CalibrationInputs:
+    axles: Mapping[str, AxleInputs]
+    track_runs: Sequence[pd.DataFrame] = ()
+    track_vehicle: TrackVehicle | None = None
+    cells_series: int | None = None
+    cells_parallel: int | None = None
+    pack_capacity_ah: float | None = None
+
+
+@dataclass(frozen=True)
+class CalibrationReport:
+    fits: dict[str, FitResult]  # keyed by vehicle parameter
+    extras: dict[str, Any]  # other results: curves, maps, EKF, per-axle containers
+    comparisons: dict[str, Agreement]
+    update: VehicleUpdate = field(repr=False)
+
+
+def _opts(options: Mapping[str, Mapping[str, Any]] | None, key: str) -> dict[str, Any]:
+    return dict((options or {}).get(key) or {})
+
+
+def calibrate(inputs: CalibrationInputs,
+              options: Mapping[str, Mapping[str, Any]] | None = None) -> CalibrationReport:
+    """Run every fit the inputs allow (module docstring) and build the vehicle update."""
+    unknown = sorted(set(options or {}) - set(FITS))
+    if unknown:
+        raise KeyError(f"unknown calibration fits {unknown} (known: {list(FITS)})")
+    fits: dict[str, FitResult] = {}
+    extras: dict[str, Any] = {}
+    comparisons: dict[str, Agreement] = {}
+    kt_fits: dict[str, FitResult] = {}
+    track = list(inputs.track_runs)
+    for axle, ax in inputs.axles.items():
+        if axle not in ("front", "rear"):
+            raise KeyError(f"axle must be 'front' or 'rear', got {axle!r}")
+        shaft = [r for r in ax.dyno_runs if r.measured_at == "shaft"]
+        wheel = [r for r in ax.dyno_runs if r.measured_at == "wheel"]
+        p = f"{axle}."
+        kt = fit_torque_constant(list(ax.dyno_runs), kt_design_nm_per_a=ax.kt_design_nm_per_a,
+                                 name=p + "motor.kt_nm_per_a", **_opts(options, "kt"))
+        kt_fits[axle] = kt
+        fits[p + "motor.kt_nm_per_a"] = kt
+        corners = ax.corners or (FRONT if axle == "front" else REAR)
+        frames = [r.data for r in ax.dyno_runs] + [corner_view(t, c) for t in track
+                                                   for c in corners
+                                                   if f"phase_current_a_{c}" in t.columns]
+        cl: CurrentLimitFit = fit_current_limit(frames, kt_design_nm_per_a=ax.kt_design_nm_per_a,
+                                                name=p + "motor.phase_current_limit_a",
+                                                **_opts(options, "current_limit"))
+        fits[p + "motor.phase_current_limit_a"] = cl.peak
+        fits[p + "motor.continuous_current_a"] = cl.continuous
+        extras[p + "current_limit"] = cl
+        eta = fit_transmission_dyno(shaft, wheel, gear_ratio=ax.gear_ratio,
+                                    name=p + "transmission_efficiency",
+                                    **_opts(options, "transmission_dyno"))
+        fits[p + "transmission_efficiency"] = eta
+        ml = fit_motor_losses(shaft, kt=kt, prefix=p + "motor.", **_opts(options, "motor_losses"))
+        fits[p + "motor.phase_resistance_ohm"] = ml.phase_resistance
+        fits[p + "motor.no_load_current_a"] = ml.no_load_current
+        extras[p + "motor_losses"] = ml
+        extras[p + "motor.efficiency_map"] = fit_efficiency_map(
+            shaft, name=p + "motor.efficiency_map", **_opts(options, "efficiency_map"))
+    if track and inputs.track_vehicle is not None:
+        eta_t = fit_transmission_track(track, inputs.track_vehicle, kt_fits,
+                                       name="transmission_efficiency.track",
+                                       **_opts(options, "transmission_track"))
+        extras["transmission_efficiency.track"] = eta_t
+        for axle in inputs.axles:
+            key = f"{axle}.transmission_efficiency"
+            comparisons[key + " dyno vs track"] = compare_transmission(fits[key], eta_t)
+            if not fits[key].ok and eta_t.ok:
+                fits[key] = eta_t.replace(
+                    name=key, method=eta_t.method + "; from the track logs (one η for both "
+                    f"axles) because the dyno fit is {fits[key].status}: {fits[key].reason}")
+    if track:
+        pk = fit_pack_resistance(track, capacity_ah=inputs.pack_capacity_ah, **_opts(options, "pack"))
+        extras["accumulator.pack_resistance"] = pk
+        comparisons["accumulator.pack_resistance LS vs EKF"] = pk.agreement
+        if inputs.cells_series and inputs.cells_parallel:
+            fits["accumulator.cell_resistance_ohm"] = cell_resistance_from_pack(
+                pk.ls, cells_series=inputs.cells_series, cells_parallel=inputs.cells_parallel)
+    regen_runs = track + [r.data for ax in inputs.axles.values() for r in ax.dyno_runs]
+    if regen_runs:
+        fits["regen_enabled"] = detect_regeneration(regen_runs, **_opts(options, "regen"))
+    extra_records = {k: v for k, v in extras.items() if isinstance(v, FitResult)}
+    pk = extras.get("accumulator.pack_resistance")
+    if pk is not None:
+        extra_records["accumulator.pack_resistance_ohm"] = pk.ls
+        extra_records["accumulator.pack_resistance_ohm.ekf"] = pk.kalman
+    return CalibrationReport(fits, extras, comparisons, vehicle_overrides(fits, extra_records))

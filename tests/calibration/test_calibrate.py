@@ -1,0 +1,67 @@
+"""All fits of a test day through calibration.calibrate, on the synthetic truth."""
+
+import pytest
+
+from calibration.calibrate import AxleInputs, CalibrationInputs, calibrate
+from calibration.runs import DynoRun
+from tests.calibration.conftest import track_vehicle
+
+
+@pytest.fixture(scope="module")
+def inputs(car, dyno, track):
+    axles = {a: AxleInputs(dyno_runs=[DynoRun(dyno[a]["shaft"], name=f"{a}_shaft"),
+                                      DynoRun(dyno[a]["wheel"], measured_at="wheel",
+                                              gear_ratio=getattr(car, a).gear_ratio,
+                                              name=f"{a}_wheel")],
+                           gear_ratio=getattr(car, a).gear_ratio,
+                           kt_design_nm_per_a=getattr(car, a).kt_design_nm_per_a)
+             for a in ("front", "rear")}
+    return CalibrationInputs(axles=axles, track_runs=[track], track_vehicle=track_vehicle(car),
+                             cells_series=car.pack.cells_series,
+                             cells_parallel=car.pack.cells_parallel,
+                             pack_capacity_ah=car.pack.capacity_ah)
+
+
+def test_overrides_recover_truth(car, inputs):
+    rep = calibrate(inputs)
+    o = rep.update.overrides
+    for a in ("front", "rear"):
+        m = getattr(car, a)
+        assert o[f"{a}.motor.kt_nm_per_a"] == pytest.approx(m.kt_nm_per_a, rel=0.02)
+        assert o[f"{a}.motor.phase_current_limit_a"] == pytest.approx(200.0, abs=5.0)
+        assert o[f"{a}.transmission_efficiency"] == pytest.approx(0.85, rel=0.02)
+        assert o[f"{a}.motor.phase_resistance_ohm"] == pytest.approx(m.phase_resistance_ohm, rel=0.1)
+        # 1.5 s dyno steps and short track episodes: continuous current not observed, not applied
+        assert f"{a}.motor.continuous_current_a" not in o
+        prov = rep.update.provenance[f"{a}.motor.continuous_current_a"]
+        assert prov["status"] == "not_observed" and not prov["applied"]
+        assert rep.comparisons[f"{a}.transmission_efficiency dyno vs track"].agree
+    assert o["accumulator.cell_resistance_ohm"] == pytest.approx(car.pack.cell_resistance_ohm, rel=0.1)
+    assert o["regen_enabled"] is False
+    assert rep.comparisons["accumulator.pack_resistance LS vs EKF"].agree
+    assert "accumulator.pack_resistance_ohm.ekf" in rep.update.provenance
+    assert "front.motor.efficiency_map" in rep.update.provenance
+
+
+def test_options_reach_the_fits(inputs):
+    dyno_only = CalibrationInputs(axles=inputs.axles)
+    rep = calibrate(dyno_only, {"kt": {"max_current_a": 150.0}})
+    kt = rep.fits["rear.motor.kt_nm_per_a"]
+    assert kt.diagnostics["rules"]["max_current_a"] == 150.0
+    assert kt.x[kt.mask].max() <= 150.0
+    with pytest.raises(KeyError, match="unknown calibration fits"):
+        calibrate(inputs, {"ktt": {}})
+
+
+def test_track_eta_used_when_dyno_lacks_wheel_runs(car, dyno, track):
+    axles = {a: AxleInputs(dyno_runs=[DynoRun(dyno[a]["shaft"])],
+                           kt_design_nm_per_a=getattr(car, a).kt_design_nm_per_a)
+             for a in ("front", "rear")}
+    rep = calibrate(CalibrationInputs(axles=axles, track_runs=[track],
+                                      track_vehicle=track_vehicle(car)))
+    eta = rep.fits["rear.transmission_efficiency"]
+    assert eta.ok and "from the track logs" in eta.method
+    assert eta.value == pytest.approx(0.85, rel=0.02)
+    # no cell counts: pack R stays in the provenance, no cell override
+    assert "accumulator.cell_resistance_ohm" not in rep.update.overrides
+    assert rep.update.provenance["accumulator.pack_resistance_ohm"]["status"] == "ok"
