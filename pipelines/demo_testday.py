@@ -759,6 +759,7 @@ def build_demo(out_dir: Path | str = DEFAULT_OUT, seed: int = DEFAULT_SEED, trac
     """Write the demo test day into ``out_dir`` (replacing what the generator wrote before):
     ``testday.yaml``, the log files, ``truth.yaml``. Deterministic for a given seed and input."""
     out_dir = Path(out_dir)
+    _clear_previous_demo(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
     pack = PackTruth()
@@ -790,10 +791,35 @@ def build_demo(out_dir: Path | str = DEFAULT_OUT, seed: int = DEFAULT_SEED, trac
         manifest["start_finish"] = {"lat_deg": VENUE_LAT_DEG, "lon_deg": VENUE_LON_DEG, "half_width_m": 15.0}
         manifest["lap_length_m"] = round(track_info.get("lap_length_m", 0.0), 3) or None
     with open(out_dir / "testday.yaml", "w", encoding="utf-8") as fh:
-        fh.write("# Demo test day written by lapcal-demo (pipelines/demo_testday.py); regenerate, do not edit.\n")
+        fh.write(MANIFEST_HEADER)
         yaml.safe_dump(manifest, fh, sort_keys=False, allow_unicode=True)
     write_truth(out_dir / "truth.yaml", seed, pack, runs_truth, track_info)
     return out_dir
+
+
+MANIFEST_HEADER = "# Demo test day written by lapcal-demo (pipelines/demo_testday.py); regenerate, do not edit.\n"
+
+
+def _clear_previous_demo(out_dir: Path) -> None:
+    """Remove what an earlier ``lapcal-demo`` wrote (the files its manifest lists, the DBC, the
+    truth), so a regenerated demo has no stale logs; refuse to write over a folder the
+    generator did not make."""
+    manifest = out_dir / "testday.yaml"
+    if not out_dir.exists() or not any(out_dir.iterdir()):
+        return
+    if not manifest.is_file() or not manifest.read_text(encoding="utf-8").startswith(MANIFEST_HEADER):
+        raise FileExistsError(f"{out_dir} exists and was not written by lapcal-demo; refusing to overwrite it")
+    doc = yaml.safe_load(manifest.read_text(encoding="utf-8")) or {}
+    rels = {f.get("file") for f in doc.get("files", [])} | {f.get("dbc") for f in doc.get("files", [])}
+    for rel in sorted(r for r in rels if isinstance(r, str)):
+        p = out_dir / rel
+        if p.is_file() and out_dir.resolve() in p.resolve().parents:
+            p.unlink()
+    for p in (out_dir / "truth.yaml", manifest):
+        p.unlink(missing_ok=True)
+    for d in sorted((p for p in out_dir.rglob("*") if p.is_dir()), reverse=True):
+        if not any(d.iterdir()):
+            d.rmdir()
 
 
 def write_truth(path: Path, seed: int, pack: PackTruth, runs: dict, track_info: dict | None) -> None:

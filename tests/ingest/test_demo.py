@@ -157,3 +157,19 @@ def test_cli_writes_dyno_only_without_a_trace(tmp_path, capsys):
     assert "dyno runs only" in capsys.readouterr().out
     truth = yaml.safe_load((tmp_path / "d" / "truth.yaml").read_text())
     assert truth["track"]["present"] is False
+
+
+def test_regenerating_removes_stale_logs_and_protects_other_folders(tmp_path):
+    out = tmp_path / "demo"
+    demo.build_demo(out, seed=1, track_channels=kinematic_lap(straight_m=60.0, radius_m=12.0), n_laps=1)
+    assert (out / "car" / "endurance_can.mf4").is_file()
+    demo.build_demo(out, seed=1)  # dyno only now: the old car logs must go
+    assert not (out / "car").exists()
+    rep = ingest_testday(out, tmp_path / "p", tmp_path / "c.duckdb")
+    assert not [p for p in rep.problems if p.code == "unlisted_file"]
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("my data")
+    with pytest.raises(FileExistsError):
+        demo.build_demo(mine)
+    assert (mine / "notes.txt").read_text() == "my data"
