@@ -532,6 +532,18 @@ def build_session(channels: pd.DataFrame, rng: np.random.Generator, n_laps: int 
     if "lap" in channels.columns:
         session = base
         session["lap"] = np.round(session["lap"])
+        if not ({"gps_lat_deg", "gps_lon_deg"} <= set(session.columns) or {"x_m", "y_m"} <= set(session.columns)):
+            xs, ys = np.zeros(len(session)), np.zeros(len(session))
+            for k in np.unique(session["lap"]):  # dead reckoning closed lap by lap
+                idx = np.flatnonzero(session["lap"].to_numpy() == k)
+                piece = session.iloc[idx].copy()
+                piece["lap_distance_m"] = piece["lap_distance_m"] - piece["lap_distance_m"].iloc[0]
+                _, xs[idx], ys[idx] = _path_from_lap(piece)
+            session["x_m"], session["y_m"] = xs, ys
+        lapno = session["lap"].to_numpy()
+        edges = np.flatnonzero(np.diff(lapno) != 0) + 1
+        t_edges = session["time_s"].to_numpy()[edges]
+        info["lap_times_s"] = [float(b - a) for a, b in zip(t_edges[:-1], t_edges[1:])]
     else:
         s_path, x_path, y_path = _path_from_lap(base)
         vary = lap_variation or LapVariation()

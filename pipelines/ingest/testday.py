@@ -308,17 +308,23 @@ def _run_attrs(entry: dict, kind: str, label: str) -> dict:
     return {"motor": motor, "corner": corner, "measured_at": measured_at, "gear_ratio": gear_ratio, "session": session}
 
 
-def _reject_targets(node, where: str) -> None:
-    """Refuse any Hydra instantiation key in a data file."""
+def _reject_targets(node, where: str, seen: set | None = None) -> None:
+    """Refuse any Hydra instantiation key in a data file. Each container is visited once, so
+    YAML aliases (shared nodes, "billion laughs") cannot make the walk explode."""
+    seen = set() if seen is None else seen
+    if isinstance(node, (dict, list)):
+        if id(node) in seen:
+            return
+        seen.add(id(node))
     if isinstance(node, dict):
         for k, v in node.items():
             if isinstance(k, str) and k.startswith("_") and k.endswith("_"):
                 raise error("bad_manifest", f"{where}: key {k!r} is not allowed in a data file "
                             "(no Hydra instantiation from test-day data)", file=MANIFEST_NAME)
-            _reject_targets(v, f"{where}.{k}")
+            _reject_targets(v, f"{where}.{k}", seen)
     elif isinstance(node, list):
         for i, v in enumerate(node):
-            _reject_targets(v, f"{where}[{i}]")
+            _reject_targets(v, f"{where}[{i}]", seen)
 
 
 def unlisted_files(m: Manifest, listed: set) -> list[Problem]:

@@ -147,7 +147,10 @@ def test_multi_lap_input_is_used_as_given(tmp_path):
         laps.append(d)
     sess = pd.concat(laps, ignore_index=True)
     built_sess, info = demo.build_session(sess, np.random.default_rng(0), pack=None)
-    assert set(np.unique(built_sess["lap"])) == {0, 1} and "lap_times_s" not in info
+    assert set(np.unique(built_sess["lap"])) == {0, 1}
+    entries, info = demo.render_track_session(sess, tmp_path, rng=np.random.default_rng(0), pack=demo.PackTruth())
+    assert {e["file"] for e in entries} == {"car/endurance_can.mf4", "car/endurance_dash.csv"}
+    assert (tmp_path / "car" / "wr217e.dbc").is_file()
 
 
 def test_cli_writes_dyno_only_without_a_trace(tmp_path, capsys):

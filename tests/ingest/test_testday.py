@@ -91,3 +91,18 @@ def test_run_ids_cannot_carry_paths_or_sql(tmp_path):
     root = _folder(tmp_path, [dyno_entry("dyno/a.csv", "a'; DROP TABLE runs; --")])
     m, problems = load_manifest(root)
     assert not m.runs and any(p.code == "bad_field" and "run id" in p.message for p in problems)
+
+
+def test_alias_bomb_is_handled_quickly(tmp_path):
+    import time
+    root = tmp_path / "bomb"
+    root.mkdir()
+    lines = ['a0: &a0 ["x", "x", "x", "x", "x", "x", "x", "x", "x"]']
+    for i in range(1, 10):
+        lines.append(f"a{i}: &a{i} [*a{i - 1}, *a{i - 1}, *a{i - 1}, *a{i - 1}, *a{i - 1}, *a{i - 1}, *a{i - 1}, *a{i - 1}, *a{i - 1}]")
+    lines.append("notes: *a9")
+    (root / "testday.yaml").write_text("\n".join(lines) + "\n")
+    t0 = time.perf_counter()
+    with pytest.raises(IngestError):  # unknown fields a0..a9: rejected, after a linear walk
+        load_manifest(root)
+    assert time.perf_counter() - t0 < 5.0
