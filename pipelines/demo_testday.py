@@ -710,7 +710,7 @@ def render_track_session(channels: pd.DataFrame, out_dir: Path, *, rng: np.rando
         {"file": dash_rel, "run": session_name, "kind": "track", "session": session_name, "logger": "motec_i2_csv",
          "notes": "dash logger (IMU, GPS, beacon), MoTeC i2 export"},
     ]
-    info.update({"can_frames": int(len(ct)), "n_laps": int(n_laps) if "lap_times_s" in info else None,
+    info.update({"can_frames": int(len(ct)), "n_laps": len(info.get("lap_times_s", [])),
                  "out_lap": True, "in_lap": True, "sensors": asdict(sensors)})
     return entries, info
 
