@@ -148,3 +148,31 @@ def test_unreadable_manifest_is_recorded_and_nothing_else_changes(tmp_path, outp
     assert not rep.ok and not rep.runs
     (row,) = _problems(outputs[1], "bad_manifest")
     assert row[0] == "testday.yaml" and row[3] == "line"
+
+
+@pytest.mark.parametrize("suffix", [".blf", ".asc", ".log", ".mf4"])
+def test_truncated_can_logs_are_reported_not_silently_short(tmp_path, suffix):
+    from pipelines.demo_testday import write_can_mf4
+    from pipelines.ingest.problems import IngestError
+    from pipelines.ingest.profiles import load_profile
+    from pipelines.ingest.readers import read_file
+    from pipelines.ingest.testday import FileSpec
+
+    from .test_readers import _can_frames, _write_can_log
+    t, ids, data, dbc = _can_frames(20.0)
+    p = tmp_path / f"bus{suffix}"
+    if suffix == ".mf4":
+        write_can_mf4(t, ids.astype(np.uint32), np.pad(data, ((0, 0), (0, 8 - data.shape[1]))), p)
+    else:
+        _write_can_log(p, t, ids, data)
+    p.write_bytes(p.read_bytes()[: p.stat().st_size * 2 // 3])
+    (tmp_path / "c.dbc").write_text(dbc)
+    spec = FileSpec(path=p.name, abspath=p, logger="wr217e_can", dbc="c.dbc")
+    if suffix == ".mf4":
+        with pytest.raises(IngestError) as exc:
+            read_file(spec, load_profile("wr217e_can"), tmp_path / "c.dbc")
+        assert exc.value.problem.code == "corrupt_file" and exc.value.problem.file == p.name
+        return
+    tab = read_file(spec, load_profile("wr217e_can"), tmp_path / "c.dbc")
+    trunc = [x for x in tab.problems if x.code == "truncated"]
+    assert trunc and trunc[0].row_kind == "frame" and 0 < trunc[0].row < len(t)

@@ -12,6 +12,33 @@ DEFAULT_RATE_HZ = 100.0
 SUFFIXES = {".log": "candump", ".asc": "asc", ".blf": "blf"}
 
 
+def _truncation(path, reader, n_frames: int, file: str) -> list[Problem]:
+    """python-can stops quietly at the end of a cut-off .blf or .asc: check what the format
+    itself promises (the BLF header's file size, the ASC end marker, a final newline)."""
+    size = path.stat().st_size
+    suffix = path.suffix.lower()
+    where = {"file": file, "row": n_frames, "row_kind": "frame"}
+    if suffix == ".blf":
+        promised = getattr(reader, "file_size", None)
+        if promised and size < promised:
+            return [Problem("warning", "truncated", f"file is {size} bytes but its header says {promised}: "
+                            f"truncated after {n_frames} frames; frames up to there are used", **where)]
+    elif suffix == ".asc":
+        with open(path, "rb") as fh:
+            fh.seek(max(size - 200, 0))
+            tail = fh.read()
+        if b"End TriggerBlock" not in tail:
+            return [Problem("warning", "truncated", f"no 'End TriggerBlock' at the end: truncated after "
+                            f"{n_frames} frames? frames up to there are used", **where)]
+    elif size:
+        with open(path, "rb") as fh:
+            fh.seek(size - 1)
+            if fh.read(1) != b"\n":
+                return [Problem("warning", "truncated", "the last line has no newline: the log may be cut "
+                                f"off in its last frame ({n_frames} frames read)", **where)]
+    return []
+
+
 def read_frames(path, file: str):
     """All data frames of a log as arrays (t_s, id, extended, dlc, data uint8[N,64]) and problems.
 
@@ -46,6 +73,7 @@ def read_frames(path, file: str):
         except Exception:
             pass
     n = len(ts)
+    problems += _truncation(path, reader, n, file)
     data = np.frombuffer(b"".join(payload), np.uint8).reshape(n, 64) if n else np.zeros((0, 64), np.uint8)
     return (np.asarray(ts, np.float64), np.asarray(ids, np.uint32), np.asarray(ext, bool),
             np.asarray(dlcs, np.uint8), data, problems)
@@ -135,7 +163,11 @@ def read_can_log(path, profile, file: str, dbc_path=None, dbc_file: str | None =
                     file=file)
     db = load_dbc(dbc_path, dbc_file or str(dbc_path))
     fast = read_candump_vectorised(path, file) if path.suffix.lower() == ".log" else None
-    t, ids, ext, dlc, data, problems = fast if fast is not None else read_frames(path, file)
+    if fast is not None:
+        t, ids, ext, dlc, data, problems = fast
+        problems = problems + _truncation(path, None, len(t), file)
+    else:
+        t, ids, ext, dlc, data, problems = read_frames(path, file)
     if len(t) == 0:
         raise error("no_data", "no CAN data frames", file=file)
     if np.any(np.diff(t) < 0):
