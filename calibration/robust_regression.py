@@ -1,8 +1,8 @@
 """Huber-loss linear regression through cvxpy, with the M-estimator covariance.
 
 Model ``y = X β + e``. β minimises Σ huber((y − Xβ)/s, k) subject to optional bounds and linear
-inequalities ``A_ge β ≥ b_ge``; ``s`` is a robust residual scale (1.4826 · MAD), re-estimated once
-after a first solve. Covariance: the M-estimator sandwich (Huber 1967; White's
+inequalities ``A_ge β ≥ b_ge``; ``s`` is a robust residual scale (1.4826 · MAD), re-estimated after
+the first solve (and the fit repeated once if it moved by more than 20 %). Covariance: the M-estimator sandwich (Huber 1967; White's
 heteroscedasticity-consistent form)::
 
     Cov(β) = s² · A⁻¹ B A⁻¹ · n/(n − p),   A = Xᵀ diag(ψ'(r/s)) X,   B = Xᵀ diag(ψ(r/s)²) X
@@ -142,7 +142,10 @@ def huber_regression(X: np.ndarray, y: np.ndarray, *, lower: np.ndarray | None =
         s_new = mad_scale(r)
         if s_new <= 0:
             break
+        changed = abs(s_new - s) > 0.2 * s
         s = max(s_new, 1e-9 * y_rms)
+        if not changed:  # the least-squares MAD scale was close enough: no second solve
+            break
     b = beta_s.value / col
     r = y - X @ b
 
