@@ -2,6 +2,7 @@
 
     lapcal-ingest data/raw/<test-day> [more test days...] [--processed data/processed]
                   [--catalog data/catalog.duckdb] [--profiles conf/logger] [--force] [--strict]
+                  [--json ingest_report.json]
     lapcal-ingest --all data/raw        # every folder under data/raw with a testday.yaml
 
 Exit status: 0 when every test day ingested (problems are recorded in the catalog and
@@ -10,6 +11,7 @@ printed), 1 with ``--strict`` if any error problem was found, 2 on bad arguments
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -27,6 +29,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--force", action="store_true", help="re-ingest runs even if their inputs are unchanged")
     ap.add_argument("--strict", action="store_true", help="exit 1 if any error problem was recorded")
     ap.add_argument("-q", "--quiet", action="store_true", help="print one line per test day")
+    ap.add_argument("--json", type=Path, default=None, metavar="PATH",
+                    help="also write the reports (runs, problems) as JSON to PATH")
     a = ap.parse_args(argv)
     days = list(a.testdays)
     if a.all is not None:
@@ -36,13 +40,18 @@ def main(argv: list[str] | None = None) -> int:
         print("lapcal-ingest: give test-day folders or --all RAW_ROOT", file=sys.stderr)
         return 2
     any_error = False
+    reports = []
     for d in days:
         if not d.is_dir():
             print(f"lapcal-ingest: {d}: not a folder", file=sys.stderr)
             return 2
         rep = ingest_testday(d, a.processed, a.catalog, profile_dir=a.profiles, force=a.force)
         any_error |= not rep.ok
+        reports.append(rep.as_dict())
         print(rep.summary().splitlines()[0] if a.quiet else rep.summary())
+    if a.json is not None:
+        a.json.parent.mkdir(parents=True, exist_ok=True)
+        a.json.write_text(json.dumps({"testdays": reports}, indent=1, default=str), encoding="utf-8")
     return 1 if (a.strict and any_error) else 0
 
 

@@ -56,6 +56,15 @@ class IngestReport:
     def by_status(self, status: str) -> list[str]:
         return [r.run for r in self.runs if r.status == status]
 
+    def as_dict(self) -> dict:
+        """JSON-ready form (for a DVC metrics file or the report stage)."""
+        return {"testday": self.testday, "raw_dir": self.raw_dir, "catalog_path": self.catalog_path,
+                "processed_dir": self.processed_dir, "ok": self.ok, "elapsed_s": self.elapsed_s,
+                "runs": [{"run": r.run, "status": r.status, "parquet": r.parquet, "n_samples": r.n_samples}
+                         for r in self.runs],
+                "n_problems": {s: sum(p.severity == s for p in self.problems) for s in ("error", "warning", "info")},
+                "problems": [p.as_dict() for p in self.problems]}
+
     def summary(self) -> str:
         lines = [f"test day {self.testday}: {len(self.by_status('ingested'))} ingested, "
                  f"{len(self.by_status('unchanged'))} unchanged, {len(self.by_status('failed'))} failed, "

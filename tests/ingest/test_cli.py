@@ -22,11 +22,15 @@ def _days(tmp_path):
 def test_all_test_days_are_ingested_and_summarised(tmp_path, capsys):
     raw = _days(tmp_path)
     cat = tmp_path / "catalog.duckdb"
-    rc = main(["--all", str(raw), "--processed", str(tmp_path / "p"), "--catalog", str(cat)])
+    rc = main(["--all", str(raw), "--processed", str(tmp_path / "p"), "--catalog", str(cat),
+               "--json", str(tmp_path / "r.json")])
     out = capsys.readouterr().out
     assert rc == 0
     assert "test day d1: 1 ingested" in out and "test day d2: 0 ingested, 0 unchanged, 1 failed" in out
     assert "channel 'phase_current_a'" in out
+    import json
+    rep = json.loads((tmp_path / "r.json").read_text())["testdays"]
+    assert [d["ok"] for d in rep] == [True, False] and rep[1]["problems"][0]["channel"] == "phase_current_a"
     con = duckdb.connect(str(cat), read_only=True)
     assert con.execute("SELECT testday, run FROM runs").fetchall() == [("d1", "a")]
     con.close()
