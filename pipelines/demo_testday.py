@@ -24,9 +24,8 @@ from __future__ import annotations
 import argparse
 import csv
 import datetime as dt
-import math
 import sys
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 

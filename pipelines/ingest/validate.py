@@ -9,7 +9,7 @@ import numpy as np
 
 from .mapping import MappedFile
 from .problems import Problem, error
-from .schema import REQUIRED_TRACK_PER_CORNER, required_channels
+from .schema import required_channels
 
 MAX_GAPS_LISTED = 3
 
@@ -112,4 +112,4 @@ def check_required(columns: dict, kind: str, corners, files: list[str]) -> list[
     return out
 
 
-__all__ = ["check_time", "check_gaps", "check_ranges", "check_required", "REQUIRED_TRACK_PER_CORNER"]
+__all__ = ["check_time", "check_gaps", "check_ranges", "check_required"]

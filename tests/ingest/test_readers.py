@@ -1,6 +1,5 @@
 """Each format on a real-shaped file, through the whole ingest (reader, profile, units)."""
 import numpy as np
-import pandas as pd
 import pytest
 
 from pipelines.ingest import ingest_testday, load_run

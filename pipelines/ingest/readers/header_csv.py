@@ -3,7 +3,6 @@ MoTeC i2 ("Format","MoTeC CSV File") and AiM Race Studio ("Format","AiM CSV File
 from __future__ import annotations
 
 import csv
-import io
 
 from ..problems import error
 from .base import RawTable
