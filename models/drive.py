@@ -87,10 +87,10 @@ def voltage_binds(p, speed_mps, kappa_1pm, v_dc):
 
 
 @njit(cache=True, inline="always")
-def tractive_forces(p, model, speed_mps, ax_mps2, ay_mps2, w):
-    """Tire forces w[FX] = min(grip, drive) before any power limit, given the drive capacity
-    already in w[MOTOR] (``motor_caps``). Returns the lateral utilisation (> 1: the turn cannot
-    be held at this speed)."""
+def grip_capacity(p, model, speed_mps, ax_mps2, ay_mps2, w):
+    """Normal loads w[FZ] of the chosen model (point mass, bicycle, two-track) and the
+    longitudinal grip w[GRIP] each tire has left after the turn's lateral force w[FY]. Returns
+    the lateral utilisation (> 1: the turn cannot be held)."""
     df = downforce_n(p.rho, p.c_df, p.area_m2, speed_mps)
     fz = w[FZ]
     if model == POINT_MASS:
@@ -99,7 +99,15 @@ def tractive_forces(p, model, speed_mps, ax_mps2, ay_mps2, w):
         bicycle_loads(p, df, ax_mps2, fz)
     else:
         two_track_loads(p, df, ax_mps2, ay_mps2, fz)
-    util = longitudinal_capacity(p, fz, ay_mps2, w[GRIP], w[FY])
+    return longitudinal_capacity(p, fz, ay_mps2, w[GRIP], w[FY])
+
+
+@njit(cache=True, inline="always")
+def tractive_forces(p, model, speed_mps, ax_mps2, ay_mps2, w):
+    """Tire forces w[FX] = min(grip, drive) before any power limit, given the drive capacity
+    already in w[MOTOR] (``motor_caps``). Returns the lateral utilisation (> 1: the turn cannot
+    be held at this speed)."""
+    util = grip_capacity(p, model, speed_mps, ax_mps2, ay_mps2, w)
     for axle in range(2):
         i, j = 2 * axle, 2 * axle + 1
         if p.driven[axle] == 0.0:

@@ -19,12 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from models.accumulator import current_for_power_a, max_power_w, ocv_v
+from models.accumulator import ocv_v
 from models.aero import drag_n, downforce_n
 from models.drive import (FX, FZ, GRIP, I_PHASE, LIMIT, LIM_POWER, MOTOR, N_WORK_ROWS, P_DC,
-                          P_LOSS, T_MOTOR, W_MOTOR, motor_caps, motor_states, power_scale,
-                          tractive_forces, voltage_binds)
-from models.kernel import MODEL_CODES, PL_ELEC, pack
+                          P_LOSS, T_MOTOR, W_MOTOR)
+from models.kernel import MODEL_CODES, pack
+from models.solvers.quasi_static import max_accel
 from models.params import G_MPS2, Vehicle
 
 SCALAR_COLUMNS = ["time_s", "distance_m", "speed_mps", "accel_mps2", "drag_n", "downforce_n",
@@ -45,62 +45,6 @@ class SimulationError(RuntimeError):
     """The event could not be completed (e.g. the car never reaches the finish)."""
 
 
-@njit(cache=True, inline="always")
-def _accel_of(p, model, v, a, limit_elec, kappa, w):
-    """F(a) / m: the acceleration the tire forces give when load transfer is that of a."""
-    tractive_forces(p, model, v, a, 0.0, w)
-    k = power_scale(p, v, kappa, limit_elec, w)
-    total = 0.0
-    fz_total = 0.0
-    for i in range(4):
-        total += w[FX, i] * k
-        fz_total += w[FZ, i]
-    resist = drag_n(p.rho, p.c_d, p.area_m2, v) + p.c_rr * fz_total
-    a_new = (total - resist) / p.mass_kg
-    if v <= 0.0 and a_new < 0.0:
-        a_new = 0.0
-    return a_new, k
-
-
-@njit(cache=True, inline="always")
-def _solve_accel(p, model, v, kappa, v_dc, limit_elec, a_guess, tol, max_iter, w):
-    """Quasi-steady load transfer: solve a = F(a) / m by secant steps on g(a) = F(a)/m - a
-    (plain fixed-point steps where the secant is degenerate). Returns (a, evaluations,
-    converged, k); w holds the forces of the returned a."""
-    motor_caps(p, v, kappa, v_dc, w)
-    a0 = a_guess
-    f0, k = _accel_of(p, model, v, a0, limit_elec, kappa, w)
-    g0 = f0 - a0
-    if abs(g0) <= tol:
-        return f0, 1, True, k
-    a1 = f0
-    for it in range(1, max_iter):
-        f1, k = _accel_of(p, model, v, a1, limit_elec, kappa, w)
-        g1 = f1 - a1
-        if abs(g1) <= tol:
-            return f1, it + 1, True, k
-        if g1 != g0:
-            a2 = a1 - g1 * (a1 - a0) / (g1 - g0)
-        else:
-            a2 = f1
-        a0, g0, a1 = a1, g1, a2
-    f1, k = _accel_of(p, model, v, a1, limit_elec, kappa, w)
-    return f1, max_iter, False, k
-
-
-@njit(cache=True, inline="always")
-def _step_at_voltage(p, model, v, v_dc, ocv, limit_elec, guess, tol, max_iter, w):
-    """Forces at DC voltage v_dc; returns (a, its, ok, k, pack current, terminal voltage)."""
-    a, its, ok, k = _solve_accel(p, model, v, 0.0, v_dc, limit_elec, guess, tol, max_iter, w)
-    for t in range(4):
-        w[FX, t] *= k
-    p_dc = motor_states(p, v, 0.0, w)
-    cur = current_for_power_a(ocv, p.r_pack, p_dc)
-    if math.isnan(cur):
-        cur = ocv / (2.0 * p.r_pack)
-    return a, its, ok, k, cur, ocv - cur * p.r_pack
-
-
 @njit(cache=True)
 def accel_kernel(p, model, dt, distance_m, tol, max_iter, v_tol, v_iter, out):
     """Integrate from rest to distance_m; fills rows of out, returns (rows, nonconverged)."""
@@ -117,55 +61,10 @@ def accel_kernel(p, model, dt, distance_m, tol, max_iter, v_tol, v_iter, out):
     v_last = ocv
     bad = 0
     for i in range(n_max):
-        limit_elec = math.inf
-        if elec:
-            limit_elec = 0.999 * max_power_w(ocv, p.r_pack) if p.r_pack > 0.0 else math.inf
-            if p.pl_mode == PL_ELEC:
-                limit_elec = min(limit_elec, p.pl_w)
         guess = 2.0 * a - a_prev if i > 1 else a
         a_prev = a
-        cur = 0.0
-        if elec:
-            # h(V) = V - V_term(I(V)) increases with V: try the last voltage, then Illinois
-            # false position inside [OCV / 2, OCV] (the pack cannot sit below OCV / 2)
-            vm = v_dc
-            a, its, ok, k, cur, vt = _step_at_voltage(p, model, v, vm, ocv, limit_elec, guess,
-                                                      tol, max_iter, w)
-            hm = vm - vt
-            if abs(hm) > v_tol and not (voltage_binds(p, v, 0.0, vm)
-                                        or voltage_binds(p, v, 0.0, vt)):
-                hm = 0.0  # forces do not depend on V here: the terminal voltage is exact
-                vm = vt
-            lo, hi = 0.5 * ocv, ocv
-            h_lo, h_hi = 0.0, 0.0
-            have_lo, have_hi = False, False
-            side = 0
-            for _ in range(v_iter):
-                if abs(hm) <= v_tol:
-                    break
-                if hm > 0.0:
-                    hi, h_hi, have_hi = vm, hm, True
-                    if side == 1:
-                        h_lo *= 0.5
-                    side = 1
-                else:
-                    lo, h_lo, have_lo = vm, hm, True
-                    if side == -1:
-                        h_hi *= 0.5
-                    side = -1
-                if have_lo and have_hi:
-                    vm = hi - h_hi * (hi - lo) / (h_hi - h_lo)
-                else:
-                    vm = min(max(vt, lo), hi)  # plain substitution until bracketed
-                a, its, ok, k, cur, vt = _step_at_voltage(p, model, v, vm, ocv, limit_elec,
-                                                          guess, tol, max_iter, w)
-                hm = vm - vt
-            v_dc = vm
-        else:
-            a, its, ok, k = _solve_accel(p, model, v, 0.0, v_dc, limit_elec, guess, tol,
-                                         max_iter, w)
-            for t in range(4):
-                w[FX, t] *= k
+        a, its, ok, k, cur, vt = max_accel(p, model, v, 0.0, 0.0, elec, ocv, v_dc, guess, tol,
+                                           max_iter, v_tol, v_iter, w)
         if not ok:
             bad += 1
         for t in range(4):
@@ -217,10 +116,9 @@ def accel_kernel(p, model, dt, distance_m, tol, max_iter, v_tol, v_iter, out):
         if elec:
             soc -= cur * dt / p.capacity_c
             ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc)
-            v_new = ocv - cur * p.r_pack
-            # the next step's voltage iteration starts from a linear extrapolation
-            v_dc = 2.0 * v_new - v_last if i > 0 else v_new
-            v_last = v_new
+            # the next step's voltage solve starts from a linear extrapolation
+            v_dc = 2.0 * vt - v_last if i > 0 else vt
+            v_last = vt
         v = v + a * dt
         x = x + v * dt
     return n_max, bad
