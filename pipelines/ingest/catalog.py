@@ -72,6 +72,13 @@ class Catalog:
                                [testday, run]).fetchone()
         return (row[0], row[1]) if row else (None, None)
 
+    def problems_of(self, testday: str, run: str):
+        """Problems recorded for a run (to report an unchanged run's earlier findings)."""
+        from .problems import Problem
+        rows = self.con.execute('SELECT severity, code, message, file, channel, "row", row_kind, run FROM problems '
+                                "WHERE testday = ? AND run = ?", [testday, run]).fetchall()
+        return [Problem(*r) for r in rows]
+
     def runs_of(self, testday: str) -> list[str]:
         return [r[0] for r in self.con.execute("SELECT run FROM runs WHERE testday = ? "
                                                "UNION SELECT run FROM problems WHERE testday = ? AND run IS NOT NULL",

@@ -217,6 +217,7 @@ def _ingest_run(manifest: Manifest, rs: RunSpec, cat, outdir: Path, staging: Pat
         if not force and old_hash == h and old_path and Path(old_path).is_file():
             res.status = "unchanged"
             res.parquet = old_path
+            res.problems = cat.problems_of(manifest.testday, rs.run)  # still true: same inputs
             return res, None
         mapped: list[MappedFile] = []
         for fs, prof, dbc in profiles:

@@ -43,6 +43,7 @@ def test_second_ingest_adds_nothing_and_raw_is_untouched(tmp_path, outputs):
     assert sorted(r1.by_status("ingested")) == ["a", "b"]
     assert sorted(r2.by_status("unchanged")) == ["a", "b"] and not r2.by_status("ingested")
     assert _counts(outputs[1]) == c1 and c1["runs"] == 2 and c1["testdays"] == 1
+    assert [p.text() for p in r2.problems] == [p.text() for p in r1.problems]  # earlier findings still reported
     assert _tree_hash(root) == before  # raw files never modified, nothing written into the raw folder
 
 
