@@ -17,6 +17,11 @@ ignored. The level of an episode is the median current over its first ``peak_win
 * Continuous limit: the median current of the ``continuous_s`` window, lying inside one limited
   episode, whose minimum (of the 0.1 s moving average) is highest; std error sample std /
   sqrt(n_eff). Not observed when no limited episode lasts ``continuous_s``.
+* Caveat: a command the controller cannot meet for another reason (back-EMF at high speed, a
+  power limiter after the command) also reads as limiting. The peak takes the top level only, so
+  those lower levels do not enter it; ``max_speed_rpm`` drops samples above a speed (the
+  voltage-limited region) from the evidence; a torque command taken before a power limiter
+  should not be used for the continuous value.
 * Pulse curve: for each pulse time t, the highest current sustained for at least t (maximum over
   windows of length t of the minimum of the 0.1 s moving average): ``current_a`` over windows
   inside limited episodes (a measured capability), ``lower_bound_a`` over all windows (the
@@ -104,6 +109,7 @@ def fit_current_limit(runs: Any, *, kt_design_nm_per_a: float | None = None,
                       settle_s: float = 0.15, min_episode_s: float = 0.2,
                       peak_window_s: float = 0.5, continuous_s: float = 10.0,
                       pulse_times_s=DEFAULT_PULSE_TIMES_S, smooth_s: float = 0.1,
+                      max_speed_rpm: float | None = None,
                       ci_level: float = 0.95, name: str = "motor.phase_current_limit_a"
                       ) -> CurrentLimitFit:
     """Peak and continuous controller limits [A RMS] and the pulse curve from dyno and track runs.
@@ -130,6 +136,9 @@ def fit_current_limit(runs: Any, *, kt_design_nm_per_a: float | None = None,
             continue
         t = column(df, "time_s")
         i = np.nan_to_num(column(df, "phase_current_a"), nan=0.0)
+        fast = np.zeros(n, bool)
+        if max_speed_rpm is not None and "motor_speed_rpm" in df.columns:
+            fast = np.nan_to_num(np.abs(column(df, "motor_speed_rpm"))) > max_speed_rpm
         has_cmd = (kt_design_nm_per_a is not None and "torque_cmd_nm" in df.columns
                    and df["torque_cmd_nm"].notna().any())
         if has_cmd:
@@ -141,6 +150,7 @@ def fit_current_limit(runs: Any, *, kt_design_nm_per_a: float | None = None,
             limited = (np.abs(i - lvl) <= margin_a) & (i > min_current_a) if lvl else \
                 np.zeros(n, bool)
             evidence.add("plateau")
+        limited &= ~fast  # back-EMF (voltage) limited operation is not the controller's limit
         settle = _window_samples(t, settle_s)
         used = np.zeros(n, bool)
         clean = np.zeros(n, bool)  # limited, after settling
@@ -189,7 +199,7 @@ def fit_current_limit(runs: Any, *, kt_design_nm_per_a: float | None = None,
     rules = {"evidence": sorted(evidence), "margin_a": margin_a, "rel_margin": rel_margin,
              "min_current_a": min_current_a, "settle_s": settle_s, "min_episode_s": min_episode_s,
              "peak_window_s": peak_window_s, "continuous_s": continuous_s,
-             "kt_design_nm_per_a": kt_design_nm_per_a}
+             "kt_design_nm_per_a": kt_design_nm_per_a, "max_speed_rpm": max_speed_rpm}
     max_seen = float(np.nanmax(y)) if y.size and np.isfinite(y).any() else math.nan
     common = dict(x=x, y=y, xlabel="time [s] (runs concatenated)", ylabel="phase current [A RMS]",
                   ci_level=ci_level)

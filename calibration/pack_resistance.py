@@ -33,6 +33,7 @@ residual structure against current are ``not_identifiable``. The agreement of th
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -62,9 +63,19 @@ class OcvCurve:
 
     def slope_v(self, soc: float) -> float:
         """dOCV/dSOC [V per unit SOC] of the segment holding ``soc`` (end segments extended)."""
-        k = int(np.clip(np.searchsorted(self.soc_knots, soc) - 1, 0, self.soc_knots.size - 2))
-        ds = self.soc_knots[k + 1] - self.soc_knots[k]
-        return float((self.ocv_v[k + 1] - self.ocv_v[k]) / ds) if ds > 0 else 0.0
+        knots, slopes = self._segments()
+        k = min(max(bisect.bisect_left(knots, float(soc)) - 1, 0), len(slopes) - 1)
+        return slopes[k]
+
+    def _segments(self) -> tuple[list[float], list[float]]:
+        cache = self.__dict__.get("_seg")
+        if cache is None:  # plain-Python lists: the EKF calls this once per step
+            ds = np.diff(self.soc_knots)
+            dv = np.diff(self.ocv_v)
+            slopes = np.where(ds > 0, dv / np.where(ds > 0, ds, 1.0), 0.0)
+            cache = (self.soc_knots.tolist(), slopes.tolist())
+            object.__setattr__(self, "_seg", cache)
+        return cache
 
 
 def hat_basis(soc: np.ndarray, knots: np.ndarray) -> np.ndarray:

@@ -17,7 +17,8 @@ no brake, speed > ``min_speed_mps``)::
 Kt_c and the friction offset T0_c come from the dyno Kt fits; η is then really η·Kt_track/Kt_dyno,
 so the relative std error of Kt (torque-share weighted) is added in quadrature, and so are the
 errors of the vehicle constants (``TrackVehicle.*_std``: mass, CdA, Crr) propagated linearly
-through the Huber-weighted normal equation η = Σ w·x·y / Σ w·x². Wheel slip
+through the Huber-weighted normal equation η = Σ w·x·y / Σ w·x². At most ``max_samples``
+samples are used (uniform stride). Wheel slip
 (``(ω_motor·r/N − v)/v > slip_threshold`` at any driven corner) on more than
 ``max_slip_fraction`` of the driving samples makes the track fit not identifiable (force at the
 wheels is then traction-limited, not η·motor force) unless ``exclude_slip=True`` removes them.
@@ -148,7 +149,8 @@ def fit_transmission_track(runs: Any, vehicle: TrackVehicle, kt: Mapping[str, An
                            max_di_dt_a_per_s: float = 300.0, settle_s: float = 0.25,
                            slip_threshold: float = 0.05, max_slip_fraction: float = 0.02,
                            exclude_slip: bool = False, fit_offset: bool = False,
-                           min_samples: int = 200, ci_level: float = 0.95,
+                           min_samples: int = 200, max_samples: int = 10000,
+                           ci_level: float = 0.95,
                            name: str = "transmission_efficiency") -> FitResult:
     """η from track logs: road-load force vs Σ motor torque × N / r (module docstring).
 
@@ -218,7 +220,12 @@ def fit_transmission_track(runs: Any, vehicle: TrackVehicle, kt: Mapping[str, An
     slipping = np.concatenate(slips)
     slip_frac = float(slipping[cand].mean()) if cand.any() else 0.0
     mask = cand & ~slipping if exclude_slip else cand
-    diag: dict[str, Any] = {"slip_fraction": slip_frac, "rules": {
+    idx = np.flatnonzero(mask)
+    stride = max(1, int(np.ceil(idx.size / max_samples)))
+    if stride > 1:  # uniform thinning; serial correlation is in the AR(1) factor anyway
+        mask = np.zeros_like(mask)
+        mask[idx[::stride]] = True
+    diag: dict[str, Any] = {"slip_fraction": slip_frac, "stride": stride, "rules": {
         "min_force_n": min_force_n, "min_speed_mps": min_speed_mps, "settle_s": settle_s,
         "max_di_dt_a_per_s": max_di_dt_a_per_s, "slip_threshold": slip_threshold,
         "max_slip_fraction": max_slip_fraction, "exclude_slip": exclude_slip}}

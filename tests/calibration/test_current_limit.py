@@ -82,3 +82,10 @@ def test_single_plateau_without_command_not_identifiable(car):
     fit2 = fit_current_limit(df2.drop(columns="torque_cmd_nm"))
     check(fit2.peak, 200.0)
     assert fit2.peak.diagnostics["rules"]["evidence"] == ["plateau"]
+
+
+def test_max_speed_drops_voltage_limited_evidence(car):
+    df = syn.dyno_run(car.rear, seed=8, currents_a=(50, 300), speeds_rpm=(2000, 6000))
+    fit = fit_current_limit(df, kt_design_nm_per_a=0.217, max_speed_rpm=4000)
+    check(fit.peak, 200.0)
+    assert (fit.episodes["start_s"] < df["time_s"].iloc[-1] / 2).all()  # only the 2000 rpm half
