@@ -170,3 +170,16 @@ def test_second_file_of_a_run_is_merged_on_the_first_files_time_base(tmp_path, o
     assert out["motor_speed_rpm"][:20].isna().all() and out["motor_speed_rpm"][197:].isna().all()  # not extrapolated
     assert "linear onto dyno/main.csv time base" in meta["channels"]["motor_speed_rpm"]["conversion"]
     assert any(p.code == "partial_overlap" and p.file == "dyno/speed.csv" for p in rep.problems)
+
+
+def test_unchanged_run_reports_its_earlier_problems(tmp_path, outputs):
+    root = _day(tmp_path / "day", runs=("a",))
+    df = dyno_frame()
+    df.loc[5:9, "dc_voltage_v"] = np.nan
+    df.to_csv(root / "dyno" / "a.csv", index=False)
+    r1 = ingest_testday(root, *outputs)
+    r2 = ingest_testday(root, *outputs)
+    assert r2.by_status("unchanged") == ["a"]
+    assert [p.code for p in r1.problems] == [p.code for p in r2.problems] == ["nan_gap"]
+    assert r2.problems[0].row == 7 and r2.problems[0].run == "a"
+    assert _counts(outputs[1])["problems"] == 1
