@@ -265,7 +265,12 @@ def track_pack_resistance_kf(runs: Any, *, ocv: OcvCurve, capacity_ah: float,
                              ci_level: float = 0.95,
                              name: str = "accumulator.pack_resistance_ohm.ekf"
                              ) -> tuple[FitResult, pd.DataFrame]:
-    """EKF on [SOC, R] through each run (module docstring); returns the result and the trace."""
+    """EKF on [SOC, R] through each run (module docstring); returns the result and the trace.
+
+    The result's ``mask`` marks the finite input rows the blocks were built from; its
+    ``residuals`` are the per-block voltage innovations (gated blocks included); the trace has
+    time, SOC, R and std(R) per block.
+    """
     frames = as_frames(runs)
     n_rows = sum(len(f) for f in frames)
     r_init_std_ohm = r_init_std_ohm if r_init_std_ohm is not None else max(r_init_ohm, 0.05)

@@ -234,9 +234,12 @@ def fit_torque_constant(runs: Any, *, meta: dict | None = None,
     if problems:
         status = FitStatus.NOT_IDENTIFIABLE
         reason = "; ".join(problems)
-    value = math.nan if diag.get("kt_times_eta_nm_per_a") is not None else kt
+    confounded_only = diag.get("kt_times_eta_nm_per_a") is not None
+    value = math.nan if confounded_only else kt  # the product is in diagnostics, not a Kt
     return FitResult(name=name, value=value, unit=UNIT, status=status, reason=reason,
-                     std_error=se, ci=t_interval(kt, se, fit.dof, ci_level),
+                     std_error=math.nan if confounded_only else se,
+                     ci=(math.nan, math.nan) if confounded_only else
+                     t_interval(kt, se, fit.dof, ci_level),
                      residual_rms=float(np.sqrt(np.mean(residuals**2))),
                      n_samples=n_used, mask=mask, residuals=residuals,
                      method="Huber M-estimator sandwich covariance with AR(1) inflation; Student-t CI",
