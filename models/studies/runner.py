@@ -92,6 +92,7 @@ def evaluate(event: Event, vehicles: Sequence[Vehicle], cache: ResultCache | Non
         from tqdm.auto import tqdm
         bar = tqdm(total=len(vehicles), desc=desc, unit="run", leave=False)
     out = []
+    hits0, misses0 = (cache.hits, cache.misses) if cache is not None else (0, 0)
     for vehicle, label in it:
         metrics = None
         key = None
@@ -108,7 +109,7 @@ def evaluate(event: Event, vehicles: Sequence[Vehicle], cache: ResultCache | Non
     if bar is not None:
         bar.close()
     if cache is not None:
-        log.info("%s: %d cached, %d run", desc, cache.hits, cache.misses)
+        log.info("%s: %d cached, %d run", desc, cache.hits - hits0, cache.misses - misses0)
     return out
 
 

@@ -1,0 +1,22 @@
+# lapcal-study: `python -m pipelines.study study=<name> vehicle=<name> [overrides]`
+#   study: sensitivity | gear_sweep | architecture | awd_vs_rwd | goals | point
+#          | optimise_gears (Optuna sweeper, run with -m)
+# Multirun:  python -m pipelines.study -m hydra/launcher=joblib study=point \
+#              vehicle.rear.gear_ratio=4.0,4.5,5.0
+defaults:
+  - vehicle: wr217e
+  - event: accel
+  - study: sensitivity
+  - _self_
+model: two_track          # point_mass | bicycle | two_track
+cache_dir: outputs/study_cache   # per-point results (JSON); null: no cache
+progress: true            # tqdm bar for long studies
+plots: true
+hydra:
+  run:
+    dir: outputs/study/${study.name}/${vehicle.name}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/study/${study.name}/${vehicle.name}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false
