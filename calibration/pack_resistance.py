@@ -218,6 +218,21 @@ def fit_pack_resistance_ls(runs: Any, *, knot_spacing: float = 0.05, max_knots: 
                      diagnostics=diag, y_model=y_model, **common)
 
 
+def dyno_as_pack_run(df: pd.DataFrame, *, capacity_ah: float, soc0: float = 1.0) -> pd.DataFrame:
+    """A dyno run powered from the pack, in pack channels: V = ``dc_voltage_v``,
+    I = ``dc_current_a``, SOC = soc0 − ∫I dt / (3600·Q) (trapezoidal coulomb count).
+
+    The capacity only sets the SOC scale of the OCV knots; R does not depend on it or on soc0.
+    Fit each such run on its own (its soc0 is unknown), or chain runs in time order.
+    """
+    t = column(df, "time_s")
+    i = np.nan_to_num(column(df, "dc_current_a"))
+    ah = np.concatenate([[0.0], np.cumsum(0.5 * (i[1:] + i[:-1]) * np.diff(t))]) / 3600.0
+    return pd.DataFrame({"time_s": t, "pack_voltage_v": column(df, "dc_voltage_v"),
+                         "pack_current_a": column(df, "dc_current_a"),
+                         "soc": soc0 - ah / capacity_ah})
+
+
 def _blocks(df: pd.DataFrame, rate_hz: float) -> pd.DataFrame:
     t = column(df, "time_s")
     b = np.floor((t - t[0]) * rate_hz).astype(int)

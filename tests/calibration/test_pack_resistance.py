@@ -99,3 +99,15 @@ def test_kf_capacity_unknown_on_short_log(car, track):
     assert fit.ls.ok
     assert fit.kalman.status is FitStatus.NOT_OBSERVED and "capacity unknown" in fit.kalman.reason
     assert fit.agreement.status is FitStatus.NOT_OBSERVED
+
+
+def test_pack_resistance_from_a_dyno_run(car):
+    # the generator's DC source: V = 560 V − 0.08 Ω · P/560 V, i.e. R ≈ 0.08 Ω at I = P/V
+    from calibration.pack_resistance import dyno_as_pack_run
+    df = syn.dyno_run(car.rear, seed=13, speeds_rpm=(1500, 4000))
+    run = dyno_as_pack_run(df, capacity_ah=60.0, soc0=0.9)
+    assert run["soc"].is_monotonic_decreasing
+    r = fit_pack_resistance_ls(run)
+    v = df["dc_voltage_v"].to_numpy()
+    r_true = float(np.median(0.08 * v / 560.0))
+    check(r, r_true)
