@@ -69,7 +69,9 @@ class TrackVehicle:
     Road load: F = m·a + ½·ρ·CdA·v² + Crr·(m·g + ½·ρ·ClA·v²) + m·g·sin(grade).
     The ``*_std`` fields are the 1σ uncertainties of those constants; the track fits propagate
     them. ``accel_delay_s`` is the known delay of the accelerometer channel (filter group delay),
-    removed before fitting.
+    removed before fitting. ``accel_long_mps2`` is taken as the kinematic acceleration dv/dt; a
+    raw accelerometer reads dv/dt + g·sin(grade), so set ``accel_is_specific_force`` and the
+    grade term is not added again.
     """
 
     mass_kg: float
@@ -86,6 +88,7 @@ class TrackVehicle:
     cd_a_std_m2: float = 0.0
     crr_std: float = 0.0
     accel_delay_s: float = 0.0
+    accel_is_specific_force: bool = False  # a raw accelerometer already holds g·sin(grade)
     extra: Mapping[str, Any] = field(default_factory=dict)
 
 

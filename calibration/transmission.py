@@ -14,7 +14,10 @@ no brake, speed > ``min_speed_mps``)::
 
     m·a + ½ρ·CdA·v² + Crr·(m·g + ½ρ·ClA·v²) + m·g·sin(grade) = η · Σ_c (Kt_c·I_c + T0_c)·N_c / r
 
-Kt_c and the friction offset T0_c come from the dyno Kt fits; η is then really η·Kt_track/Kt_dyno,
+The grade is a per-sample ``grade_rad`` column when the log has one (e.g. from the track model),
+else ``TrackVehicle.grade_rad``. Motor torque is Kt·I from the measured phase current, never the
+torque command (which assumes the design Kt). Kt_c and the friction offset T0_c come from the dyno
+Kt fits; η is then really η·Kt_track/Kt_dyno,
 so the relative std error of Kt (torque-share weighted) is added in quadrature, and so are the
 errors of the vehicle constants (``TrackVehicle.*_std``: mass, CdA, Crr) propagated linearly
 through the Huber-weighted normal equation η = Σ w·x·y / Σ w·x². At most ``max_samples``
@@ -178,9 +181,13 @@ def fit_transmission_track(runs: Any, vehicle: TrackVehicle, kt: Mapping[str, An
         a = column(df, "accel_long_mps2")
         if vehicle.accel_delay_s:
             a = np.interp(t + vehicle.accel_delay_s, t, a)
+        grade = (np.nan_to_num(column(df, "grade_rad")) if "grade_rad" in df.columns
+                 else np.full(len(df), vehicle.grade_rad))
+        if vehicle.accel_is_specific_force:
+            grade = np.zeros(len(df))
         f_road = (m * a + 0.5 * vehicle.rho_kgpm3 * vehicle.cd_a_m2 * v**2
                   + vehicle.crr * (m * vehicle.g_mps2 + 0.5 * vehicle.rho_kgpm3 * vehicle.cl_a_m2 * v**2)
-                  + m * vehicle.g_mps2 * math.sin(vehicle.grade_rad))
+                  + m * vehicle.g_mps2 * np.sin(grade))
         f_mot = np.zeros(len(df))
         f_axle = {}
         i_sum = np.zeros(len(df))
@@ -210,7 +217,7 @@ def fit_transmission_track(runs: Any, vehicle: TrackVehicle, kt: Mapping[str, An
         xs.append(f_mot); ys.append(f_road); cands.append(cand); slips.append(slipping)
         g = vehicle.g_mps2
         sens.append(np.column_stack([  # ∂F_road/∂(mass, CdA, Crr)
-            a + vehicle.crr * g + g * math.sin(vehicle.grade_rad),
+            a + vehicle.crr * g + g * np.sin(grade),
             0.5 * vehicle.rho_kgpm3 * v**2,
             m * g + 0.5 * vehicle.rho_kgpm3 * vehicle.cl_a_m2 * v**2]))
         shares.append({ax: float(np.sum(f_axle[ax][cand])) for ax in f_axle})

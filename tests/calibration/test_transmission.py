@@ -110,3 +110,20 @@ def test_dyno_wrong_gear_ratio_not_identifiable(car, dyno):
     # metadata says 3.5:1 for a 4.5:1 hub: η comes out above 1, which no transmission does
     r = fit_transmission_dyno(dyno["rear"]["shaft"], dyno["rear"]["wheel"], gear_ratio=3.5)
     assert r.status is FitStatus.NOT_IDENTIFIABLE and "> 1" in r.reason
+
+
+def test_per_sample_grade_column(car, kt_fits, track):
+    veh = track_vehicle(car)
+    base = fit_transmission_track(track, veh, kt_fits)
+    hilly = track.copy()
+    hilly["grade_rad"] = 0.03 * np.sin(hilly["time_s"] / 7.0)
+    # the logged acceleration does not contain the grade, so the fit must see the grade column
+    r = fit_transmission_track(hilly, veh, kt_fits)
+    assert r.value != pytest.approx(base.value, rel=1e-4)
+    hilly["accel_long_mps2"] -= 9.81 * np.sin(hilly["grade_rad"])  # now a consistent climb
+    check(fit_transmission_track(hilly, veh, kt_fits), 0.85)
+    # a raw accelerometer on the climb reads dv/dt + g·sin(grade): told so, the fit ignores grade
+    raw = hilly.copy()
+    raw["accel_long_mps2"] += 9.81 * np.sin(raw["grade_rad"])
+    check(fit_transmission_track(raw, track_vehicle(car, accel_is_specific_force=True), kt_fits),
+          0.85)
