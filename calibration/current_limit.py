@@ -3,8 +3,8 @@
 Evidence of limiting, per sample (``limited``):
 
 * commanded > delivered: ``I_req = torque_cmd_nm / kt_design`` and
-  ``I_req − I > max(margin_a, rel_margin · I_req)`` with ``I > min_current_a``; or, with no torque
-  command,
+  ``I_req − Ī > max(margin_a, rel_margin · I_req)`` with ``Ī > min_current_a``, Ī the
+  ``smooth_s`` (0.1 s) moving average of the current; or, with no torque command,
 * plateau: ``I`` within ``margin_a`` of the top plateau (``torque_constant.plateau_level``).
 
 Limited samples form *episodes* (contiguous runs); the first ``settle_s`` of an episode (the
@@ -141,9 +141,12 @@ def fit_current_limit(runs: Any, *, kt_design_nm_per_a: float | None = None,
             fast = np.nan_to_num(np.abs(column(df, "motor_speed_rpm"))) > max_speed_rpm
         has_cmd = (kt_design_nm_per_a is not None and "torque_cmd_nm" in df.columns
                    and df["torque_cmd_nm"].notna().any())
-        if has_cmd:
+        smooth = pd.Series(i).rolling(_window_samples(t, smooth_s), center=True,
+                                      min_periods=1).mean().to_numpy()
+        if has_cmd:  # decided on the moving average, not on the noisy current itself
             i_req = np.clip(np.nan_to_num(column(df, "torque_cmd_nm")), 0, None) / kt_design_nm_per_a
-            limited = ((i_req - i) > np.maximum(margin_a, rel_margin * i_req)) & (i > min_current_a)
+            limited = (((i_req - smooth) > np.maximum(margin_a, rel_margin * i_req))
+                       & (smooth > min_current_a))
             evidence.add("commanded > delivered")
         else:
             lvl = plateau_level(t, i, margin_a=margin_a)
@@ -166,9 +169,7 @@ def fit_current_limit(runs: Any, *, kt_design_nm_per_a: float | None = None,
                             "duration_s": float(t[b - 1] - t[a2]), "level_a": float(np.median(seg)),
                             "std_a": float(np.std(seg, ddof=1)) if seg.size > 1 else 0.0,
                             "n_eff": _n_eff(seg), "n": int(seg.size)})
-        # pulse curve and continuous window
-        smooth = pd.Series(i).rolling(_window_samples(t, smooth_s), center=True,
-                                      min_periods=1).mean().to_numpy()
+        # pulse curve and continuous window (on the same moving average)
         for j, tp in enumerate(pulse_times_s):
             k = _window_samples(t, tp)
             if k > n:
