@@ -224,3 +224,46 @@ def test_wr217e_figures(wr217e):
     c_r = ts.joule_coeff_w_per_n2(**{k: v for k, v in _axle_args(wr217e, "rear").items()
                                      if k not in ("ke_v_per_radps", "i0_a", "eta_inv")})
     assert ts.optimal_front_fraction(c_f, c_r) == pytest.approx(0.2445, abs=5e-4)
+
+
+def test_split_plots_and_table(wr217e, tmp_path):
+    import csv
+    import json
+
+    from reports.torque_split_plots import split_figures, write_torque_split_plots
+
+    paths = write_torque_split_plots(wr217e, tmp_path / "ts", n_force=121, n_fraction=121)
+    names = sorted(p.name for p in paths)
+    assert names == ["split_figures.json", "split_loss_contours.png", "split_optimum.csv",
+                     "split_power_saving.png"]
+    for p in paths:
+        if p.suffix == ".png":
+            assert p.read_bytes()[:4] == b"\x89PNG" and p.stat().st_size > 10_000
+    with (tmp_path / "ts" / "split_optimum.csv").open() as fh:
+        rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+    figs = split_figures(wr217e)
+    x_opt = figs.optimal_front_fraction
+    for r in rows:
+        f = r["total_force_n"]
+        assert r["front_force_n"] + r["rear_force_n"] == pytest.approx(f, rel=1e-5, abs=1e-3)
+        assert r["front_force_n"] <= figs.cap_front_n * (1 + 1e-5)
+        assert r["rear_force_n"] <= figs.cap_rear_n * (1 + 1e-5)
+        if f > 0:
+            expected = min(max(x_opt, r["front_fraction_min"]), r["front_fraction_max"])
+            assert r["front_fraction_opt"] == pytest.approx(expected, rel=1e-4)
+        assert r["joule_loss_worst_w"] >= r["joule_loss_proportional_w"] * (1 - 1e-5) - 1e-6
+        assert r["joule_loss_proportional_w"] >= r["joule_loss_best_w"] * (1 - 1e-5) - 1e-6
+    assert rows[-1]["saving_w"] == pytest.approx(0.0, abs=1e-2)  # one split left at the top
+    assert max(r["saving_w"] for r in rows) <= figs.max_saving_w * (1 + 1e-9)
+    # the largest saving is where all-front stops being feasible (F = front cap)
+    assert figs.max_saving_at_n == pytest.approx(figs.cap_front_n, rel=1e-3)
+    data = json.loads((tmp_path / "ts" / "split_figures.json").read_text())
+    assert data["max_total_force_n"] == pytest.approx(figs.cap_front_n + figs.cap_rear_n)
+
+
+def test_split_plots_need_motors_on_both_axles():
+    from reports.torque_split_plots import split_figures
+
+    rwd = load_vehicle("wr217e", ["front.driven=false", "front.motor=null"])
+    with pytest.raises(ValueError, match="front axle has no motor"):
+        split_figures(rwd)
