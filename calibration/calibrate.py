@@ -111,6 +111,7 @@ def calibrate(inputs: CalibrationInputs,
         ml = fit_motor_losses(shaft, kt=kt, prefix=p + "motor.", **_opts(options, "motor_losses"))
         fits[p + "motor.phase_resistance_ohm"] = ml.phase_resistance
         fits[p + "motor.no_load_current_a"] = ml.no_load_current
+        fits[p + "motor.inverter_efficiency"] = ml.inverter_efficiency
         extras[p + "motor_losses"] = ml
         extras[p + "motor.efficiency_map"] = fit_efficiency_map(
             shaft, name=p + "motor.efficiency_map", **_opts(options, "efficiency_map"))

@@ -6,8 +6,10 @@ inverter: a constant P0 and a part proportional to the power, k·T·ω (an inver
 
     P_dc − T_shaft·ω = R · I² + (Ke·I0) · ω + P0 + k · T_shaft·ω   (least squares, Huber loss)
 
-With an inverter efficiency the fitted R and I0 are the motor's over η_inv (the DC-side view the
-simulator's loss model takes when it has no inverter term); k and P0 are reported beside them.
+The simulator's model (``models.params.Motor``) is P_dc = (T·ω + I²·R + Ke·ω·I0)/η_inv, so the
+results are R = R'/(1 + k), Ke·I0 = c'/(1 + k) and ``inverter_efficiency`` η_inv = 1/(1 + k)
+(R', c' the fitted coefficients; delta-method std errors with their covariance); P0 (no field in
+the simulator) is reported beside them. η_inv = 1 on the bound k = 0 is ``not_identifiable``.
 
 with P_dc = V_dc · I_dc, I the RMS phase current (R is the lumped resistance of the simulator's
 contract: copper loss = I_rms² · R), ω [rad/s]. I0 = (Ke·I0)/Ke with Ke given, or Ke = Kt from a
@@ -47,6 +49,7 @@ class MotorLossFit:
     inverter_loss_w: float  # constant P0
     speed_loss_w_per_radps: float  # Ke·I0
     inverter_loss_fraction: float = math.nan  # k: loss proportional to mechanical power
+    inverter_efficiency: FitResult | None = None  # η_inv = 1/(1 + k)
 
     def plot(self, ax=None):
         """Measured loss vs the fitted loss model (the shared scatter of both results)."""
@@ -149,7 +152,26 @@ def fit_motor_losses(runs: Any, *, ke_v_per_radps: float | None = None,
                          n_samples=int(mask.sum()), mask=mask, residuals=fit.residuals,
                          method=method, diagnostics=diag, y_model=y_model, **common)
 
-    r_res = result("r", r_name, "ohm", float(beta.get("r", math.nan)), float(se.get("r", math.nan)),
+    # the simulator's model is P_dc = (T·ω + I²·R + Ke·ω·I0)/η_inv, so with k fitted:
+    # η_inv = 1/(1 + k), R = R'/(1 + k), Ke·I0 = c'/(1 + k) (delta method with the covariance)
+    cov = fit.cov
+    kk = float(beta.get("k", 0.0))
+
+    def motor_side(nm: str) -> tuple[float, float]:
+        if nm not in beta:
+            return math.nan, math.nan
+        j = names.index(nm)
+        val = float(beta[nm]) / (1.0 + kk)
+        if "k" not in beta:
+            return val, float(se[nm])
+        q = names.index("k")
+        grad = np.zeros(len(names))
+        grad[j] = 1.0 / (1.0 + kk)
+        grad[q] = -float(beta[nm]) / (1.0 + kk) ** 2
+        return val, float(np.sqrt(max(grad @ cov @ grad, 0.0)))
+
+    r_val, r_se = motor_side("r")
+    r_res = result("r", r_name, "ohm", r_val, r_se,
                    f"current span {i_span:.0f} A < {min_current_span_a} A")
     # I0 needs Ke
     ke, ke_rel, ke_src = ke_v_per_radps, 0.0, "given"
@@ -160,15 +182,23 @@ def fit_motor_losses(runs: Any, *, ke_v_per_radps: float | None = None,
         else:
             ke, ke_src = float(kt), "Ke = Kt (given)"
     diag["ke_source"] = ke_src
+    c, c_se = motor_side("c")
     if ke is None or not ke > 0:
         i0_res = not_observed(i_name, "A", "Ke unknown (give ke_v_per_radps or an ok Kt fit): only "
-                              f"Ke·I0 = {beta.get('c', math.nan):.4g} W/(rad/s) is identified",
+                              f"Ke·I0 = {c:.4g} W/(rad/s) is identified",
                               n_rows=n_rows, diagnostics=diag, **common)
     else:
-        c, c_se = float(beta.get("c", math.nan)), float(se.get("c", math.nan))
         i0 = c / ke
         i0_se = abs(i0) * math.hypot(c_se / c if c else math.inf, ke_rel) if c else c_se / ke
         i0_res = result("c", i_name, "A", i0, i0_se,
                         f"speed span {w_span:.0f} rad/s < {min_speed_span_radps} rad/s")
+    inv_name = prefix + "inverter_efficiency"
+    if "k" in beta:
+        eta_inv = 1.0 / (1.0 + kk)
+        eta_se = float(se["k"]) / (1.0 + kk) ** 2
+        inv_res = result("k", inv_name, "-", eta_inv, eta_se, "")
+    else:
+        inv_res = not_observed(inv_name, "-", "the power-proportional inverter loss was not fitted "
+                               "(fit_inverter_fraction=False)", n_rows=n_rows)
     return MotorLossFit(r_res, i0_res, float(beta.get("p0", math.nan)),
-                        float(beta.get("c", math.nan)), float(beta.get("k", math.nan)))
+                        c, kk if "k" in beta else math.nan, inv_res)

@@ -1,7 +1,8 @@
 """Fit results → dotted-path overrides of the vehicle parameter set, plus provenance.
 
 Only fits with status ``ok`` become overrides; every fit (ok or not) gets a provenance record
-(value, ci, residual_rms, n_samples, status, reason, method). Keys are the parameter names of
+(value, ci, residual_rms, n_samples, status, reason, method, applied, and a ``note`` when a
+consistency rule changed the override: continuous current ≤ peak, efficiency ≤ 1). Keys are the parameter names of
 the simulator contract (``models.params``), e.g. ``rear.motor.kt_nm_per_a``; an unknown key is
 an error, so a typo cannot silently leave the design value in place.
 """
@@ -17,7 +18,8 @@ from calibration.results import FitResult
 
 _AXLE_FIELDS = ("gear_ratio", "transmission_efficiency", "motor.kt_nm_per_a",
                 "motor.phase_current_limit_a", "motor.continuous_current_a",
-                "motor.phase_resistance_ohm", "motor.no_load_current_a", "motor.ke_v_per_radps")
+                "motor.phase_resistance_ohm", "motor.no_load_current_a", "motor.ke_v_per_radps",
+                "motor.inverter_efficiency")
 VEHICLE_PARAMETERS: frozenset[str] = frozenset(
     [f"{axle}.{f}" for axle in ("front", "rear") for f in _AXLE_FIELDS]
     + ["accumulator.cell_resistance_ohm", "accumulator.cells_series",
@@ -80,8 +82,42 @@ def vehicle_overrides(fits: Mapping[str, FitResult],
             overrides[key] = val
             rec["applied"] = True
         provenance[key] = rec
+    _make_consistent(fits, overrides, provenance)
     for key, fit in (extra or {}).items():
         if key in provenance:
             raise KeyError(f"{key} given both as a vehicle fit and as an extra")
         provenance[key] = {**fit.to_record(), "applied": False}
     return VehicleUpdate(overrides, provenance)
+
+
+def _make_consistent(fits: Mapping[str, FitResult], overrides: dict[str, Any],
+                     provenance: dict[str, dict[str, Any]]) -> None:
+    """Keep the overrides inside what ``models.params.Vehicle.validate`` accepts, saying so.
+
+    * continuous current above the peak limit: within 2 combined std errors the two are one
+      limit (no derating seen) and the continuous value is set to the peak; beyond, the
+      continuous value is inconsistent and not applied.
+    * transmission efficiency above 1 (allowed by its fit within 3 std errors): applied as 1.0.
+    """
+    for axle in ("front", "rear"):
+        pk, ct = f"{axle}.motor.phase_current_limit_a", f"{axle}.motor.continuous_current_a"
+        if pk in overrides and ct in overrides and overrides[ct] > overrides[pk]:
+            a, b = fits[ct], fits[pk]
+            se = math.hypot(a.std_error, b.std_error) if math.isfinite(
+                a.std_error) and math.isfinite(b.std_error) else math.inf
+            z = (a.value - b.value) / se if se > 0 else math.inf
+            if z <= 2.0:
+                overrides[ct] = overrides[pk]
+                provenance[ct]["note"] = (f"continuous {a.value:.4g} A ≥ peak {b.value:.4g} A "
+                                          f"within noise (z = {z:.2f}): one limit, no derating "
+                                          "seen; set to the peak")
+            else:
+                del overrides[ct]
+                provenance[ct]["applied"] = False
+                provenance[ct]["note"] = (f"continuous {a.value:.4g} A above peak {b.value:.4g} A "
+                                          f"by {z:.1f} std errors: inconsistent, not applied")
+        eta = f"{axle}.transmission_efficiency"
+        if eta in overrides and overrides[eta] > 1.0:
+            provenance[eta]["note"] = (f"fitted {overrides[eta]:.4g} > 1 within its uncertainty; "
+                                       "applied as 1.0")
+            overrides[eta] = 1.0

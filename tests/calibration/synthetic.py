@@ -26,6 +26,7 @@ class MotorTruth:
     phase_resistance_ohm: float = 0.012
     iron_no_load_current_a: float = 1.2
     inverter_loss_w: float = 40.0
+    inverter_efficiency: float = 1.0  # P_dc = (P_em + copper + speed losses)/η_inv + P0
     gear_ratio: float = 4.5
     transmission_efficiency: float = 0.85
 
@@ -94,8 +95,8 @@ def dyno_run(m: MotorTruth, *, seed: int, rate_hz: float = 200.0, measured_at: s
         w[k] = w_prev
     t_em = m.kt_nm_per_a * i
     t_shaft = t_em - m.friction_nm * np.sign(w)
-    p_dc = t_em * w + i**2 * m.phase_resistance_ohm + m.ke_v_per_radps * w * \
-        m.iron_no_load_current_a + m.inverter_loss_w
+    p_dc = (t_em * w + i**2 * m.phase_resistance_ohm + m.ke_v_per_radps * w *
+            m.iron_no_load_current_a) / m.inverter_efficiency + m.inverter_loss_w
     v_dc = 560.0 - 0.08 * p_dc / 560.0 + rng.normal(0, 0.3, n)
     i_dc = p_dc / v_dc
     if measured_at == "wheel":

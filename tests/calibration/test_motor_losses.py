@@ -67,3 +67,18 @@ def test_unmodelled_windage_is_residual_structure(car, dyno):
     f = fit_motor_losses(df, kt=0.175)
     assert f.no_load_current.status is FitStatus.NOT_IDENTIFIABLE
     assert "residual structure" in f.no_load_current.reason
+
+
+def test_inverter_efficiency(car, dyno):
+    # no power-proportional loss in the default truth: η_inv = 1 sits on its bound
+    f = fit_motor_losses(dyno["rear"]["shaft"], kt=0.175)
+    assert f.inverter_efficiency.status is FitStatus.NOT_IDENTIFIABLE
+    assert "bound" in f.inverter_efficiency.reason
+    m = syn.MotorTruth(inverter_efficiency=0.96)
+    df = syn.dyno_run(m, seed=17, speeds_rpm=(1000, 2500, 4000, 5500))
+    f = fit_motor_losses(df, kt=m.kt_nm_per_a)
+    check(f.inverter_efficiency, 0.96, rel=0.005)
+    # R and I0 are the motor's own (the simulator divides by η_inv itself)
+    check(f.phase_resistance, m.phase_resistance_ohm)
+    # c' = (T_f + Ke·I0_iron)/η_inv, so the motor side c'/(1 + k) = T_f + Ke·I0_iron again
+    check(f.no_load_current, m.no_load_current_a)

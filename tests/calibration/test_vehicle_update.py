@@ -42,3 +42,17 @@ def test_cell_resistance_from_pack():
     assert up.overrides["accumulator.cell_resistance_ohm"] == pytest.approx(0.009)
     assert not up.provenance["pack"]["applied"]
     assert math.isclose(up.provenance["accumulator.cell_resistance_ohm"]["value"], 0.009)
+
+
+def test_continuous_not_above_peak_and_eta_not_above_one():
+    fits = {"rear.motor.phase_current_limit_a": ok("pk", 199.98, se=0.05),
+            "rear.motor.continuous_current_a": ok("ct", 200.01, se=0.05),
+            "front.motor.phase_current_limit_a": ok("pk", 180.0, se=0.05),
+            "front.motor.continuous_current_a": ok("ct", 200.0, se=0.05),
+            "rear.transmission_efficiency": ok("eta", 1.002, se=0.002)}
+    up = vehicle_overrides(fits)
+    assert up.overrides["rear.motor.continuous_current_a"] == 199.98
+    assert "no derating" in up.provenance["rear.motor.continuous_current_a"]["note"]
+    assert "front.motor.continuous_current_a" not in up.overrides
+    assert not up.provenance["front.motor.continuous_current_a"]["applied"]
+    assert up.overrides["rear.transmission_efficiency"] == 1.0
