@@ -202,6 +202,8 @@ def optimal_split_at_power_n(limit_w, q2_front, q1_front, q0_front, q2_rear, q1_
     the limit both axles simply run at their caps."""
     total = max_total_force_at_power_n(limit_w, q2_front, q1_front, q0_front, q2_rear, q1_rear,
                                        q0_rear, cap_front_n, cap_rear_n)
+    if total >= max(cap_front_n, 0.0) + max(cap_rear_n, 0.0):
+        return max(cap_front_n, 0.0), max(cap_rear_n, 0.0)  # not limited: both at their caps
     ff = optimal_front_force_n(total, q2_front, q1_front, q2_rear, q1_rear, cap_front_n,
                                cap_rear_n)
     return ff, total - ff
@@ -213,7 +215,62 @@ def max_force_at_current_limit_n(i_max_a, kt_nm_per_a, gear, eta_trans, radius_m
     return n_motors * i_max_a * kt_nm_per_a * gear * eta_trans / radius_m
 
 
+@njit(cache=True)
+def _axle_q(p, axle, speed_mps, kappa_1pm, fx_left_n, fx_right_n):
+    """(q2, q1, q0) of one axle of kernel p when its wheels carry forces scaled from
+    (fx_left_n, fx_right_n) by a common factor (see ``optimal_axle_scales``)."""
+    if p.driven[axle] == 0.0 or p.ideal[axle] != 0.0:
+        return 0.0, 0.0, 0.0
+    r = p.radius_m
+    v = abs(speed_mps)
+    n = p.gear[axle]
+    eta = p.eta_trans[axle]
+    inv = 1.0 / p.eta_inv[axle]
+    k = n * eta * p.kt[axle]
+    c_wheel = p.r_phase[axle] * r * r / (k * k)
+    if p.n_motors[axle] != 2.0:
+        return c_wheel * inv, v / eta * inv, p.ke[axle] * v * n / r * p.i0[axle] * inv
+    tw = p.track_f_m if axle == 0 else p.track_r_m
+    v_l = v * (1.0 - kappa_1pm * 0.5 * tw)
+    v_r = v * (1.0 + kappa_1pm * 0.5 * tw)
+    f_l = max(fx_left_n, 0.0)
+    f_r = max(fx_right_n, 0.0)
+    tot = f_l + f_r
+    if tot > 0.0:
+        q2 = c_wheel * (f_l * f_l + f_r * f_r) / (tot * tot) * inv
+        q1 = (f_l * v_l + f_r * v_r) / (eta * tot) * inv
+    else:
+        q2 = 0.5 * c_wheel * inv
+        q1 = v / eta * inv
+    q0 = p.ke[axle] * (abs(v_l) + abs(v_r)) * n / r * p.i0[axle] * inv
+    return q2, q1, q0
+
+
+@njit(cache=True)
+def optimal_axle_scales(p, speed_mps, kappa_1pm, limit_w, fx_fl, fx_fr, fx_rl, fx_rr):
+    """Per-axle scale factors (k_front, k_rear) in [0, 1] for the pre-limit tire forces
+    fx_* [N] (min of grip and motor, i.e. the caps) so that the motors' DC power is at most
+    limit_w [W] with the least loss: the solver-facing form of ``optimal_split_at_power_n``.
+
+    ``p`` is the ``models.kernel.VehicleKernel``. Scaling each axle's two wheels by one factor keeps
+    every wheel within its cap, so the axle's DC power is exactly quadratic in its total F_a:
+    per-wheel motors (n = 2) at unequal wheel forces (a turn) have
+    q2 = c_wheel (F_l^2 + F_r^2) / (F_l + F_r)^2 with c_wheel = R r^2 / (N eta Kt)^2 (equal
+    forces: the axle's c), q1 = sum F_w v_w / (eta eta_inv (F_l + F_r)), v_w = v (1 -+ kappa tw/2)
+    (left tires inside a left turn, as models.drive.wheel_speed_mps), q0 = sum ke omega_w I0 /
+    eta_inv; a single motor (n = 1) drives both wheels with equal force at the axle speed.
+    Undriven and ideal (no motor model) axles draw no electrical power and keep k = 1."""
+    cap_f = max(fx_fl, 0.0) + max(fx_fr, 0.0)
+    cap_r = max(fx_rl, 0.0) + max(fx_rr, 0.0)
+    q2f, q1f, q0f = _axle_q(p, 0, speed_mps, kappa_1pm, fx_fl, fx_fr)
+    q2r, q1r, q0r = _axle_q(p, 1, speed_mps, kappa_1pm, fx_rl, fx_rr)
+    ff, fr = optimal_split_at_power_n(limit_w, q2f, q1f, q0f, q2r, q1r, q0r, cap_f, cap_r)
+    k_f = ff / cap_f if cap_f > 0.0 else 1.0
+    k_r = fr / cap_r if cap_r > 0.0 else 1.0
+    return min(k_f, 1.0), min(k_r, 1.0)
+
+
 __all__ = ["joule_coeff_w_per_n2", "axle_dc_coeffs", "optimal_force_ratio",
            "optimal_front_fraction", "feasible_front_range_n", "optimal_front_force_n",
            "split_dc_power_w", "optimal_dc_power_w", "max_total_force_at_power_n",
-           "optimal_split_at_power_n", "max_force_at_current_limit_n"]
+           "optimal_split_at_power_n", "max_force_at_current_limit_n", "optimal_axle_scales"]

@@ -267,3 +267,43 @@ def test_split_plots_need_motors_on_both_axles():
     rwd = load_vehicle("wr217e", ["front.driven=false", "front.motor=null"])
     with pytest.raises(ValueError, match="front axle has no motor"):
         split_figures(rwd)
+
+
+@pytest.mark.parametrize("motors,kappa_1pm", [(2, 0.0), (2, 0.08), (1, 0.0), (1, -0.05)])
+def test_solver_axle_scales_meet_the_limit_and_beat_proportional(motors, kappa_1pm):
+    """optimal_axle_scales on the kernel: after scaling, models.drive.motor_states draws exactly
+    the limit, and the car gets at least the proportional split's force."""
+    from models.drive import MOTOR, motor_caps, power_scale
+
+    v = load_vehicle("wr217e", ["power_limit.split=optimal", f"front.motors={motors}",
+                                f"rear.motors={motors}", "rear.motor.inverter_efficiency=0.97"])
+    p = pack(v)
+    rng = np.random.default_rng(RNG_SEED + motors)
+    hits = 0
+    for speed in (3.0, 10.0, 18.0, 24.0):
+        for _ in range(10):
+            w = np.zeros((N_WORK_ROWS, 4))
+            motor_caps(p, speed, kappa_1pm, 125.0, w)
+            grip = rng.uniform(300.0, 1400.0, 4)
+            caps = np.minimum(grip, w[MOTOR])
+            if motors == 1:  # open differential: equal force left and right
+                caps[0:2] = caps[0:2].min()
+                caps[2:4] = caps[2:4].min()
+            w[FX] = caps
+            p_full = motor_states(p, speed, kappa_1pm, w)
+            limit = rng.uniform(0.3, 1.1) * p_full
+            kf, kr = ts.optimal_axle_scales(p, speed, kappa_1pm, limit, *caps)
+            assert 0.0 <= kf <= 1.0 and 0.0 <= kr <= 1.0
+            w[FX] = caps * np.array([kf, kf, kr, kr])
+            p_opt = motor_states(p, speed, kappa_1pm, w)
+            f_opt = w[FX].sum()
+            w[FX] = caps
+            k = power_scale(p, speed, kappa_1pm, limit, w)
+            f_prop = k * caps.sum()
+            if limit < p_full:
+                hits += 1
+                assert p_opt == pytest.approx(limit, rel=1e-9)
+                assert f_opt >= f_prop * (1 - 1e-12)
+            else:
+                assert kf == 1.0 and kr == 1.0 and p_opt <= limit
+    assert hits > 20
