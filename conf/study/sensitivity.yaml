@@ -1,9 +1,12 @@
 # Sensitivity report (guide, "Sensitivity Report"): the guide's 19 variables and deltas.
 # Each variable: path (dotted vehicle field), delta in display units, unit, scale (SI per display
 # unit: SI value = display * scale), guide_delta_ms (the guide's Δ accel time, for comparison).
-# T_max maps to the controller current: front.motor.peak_torque_nm sets
-# phase_current_limit_a = T_max / Kt (models/studies/parameters.py). Kt is moved at fixed phase
-# current (peak torque falls with Kt; back-EMF constant ke = Kt, so the no-load speed rises).
+# T_max maps to the controller current: <axle>.motor.peak_torque_nm sets
+# phase_current_limit_a = T_max / Kt (models/studies/parameters.py). Kt is moved at fixed peak
+# torque (<axle>.motor.kt_fixed_torque_nm_per_a: the current limit becomes T_max / Kt_new), so
+# Kt and T_max are independent variables as in the guide's table and a lower Kt only raises the
+# back-EMF speed limit (ke = Kt) and the I^2 R loss. For Kt at fixed phase current (T_max falls
+# with Kt) use path <axle>.motor.kt_nm_per_a.
 name: sensitivity
 metric: time_s            # any metric of the event (energy_terminal_wh, ...)
 symmetric: false          # true: also -delta (central difference + curvature column)
@@ -21,8 +24,8 @@ variables:
   - {name: Omega_cell, path: accumulator.cell_resistance_ohm, delta: -5, unit: mOhm, scale: 0.001, guide_delta_ms: -35.8}
   - {name: N_cells_series, path: accumulator.cells_series, delta: 1, unit: cell, scale: 1.0, guide_delta_ms: -50.2}
   - {name: N_cells_parallel, path: accumulator.cells_parallel, delta: 1, unit: cell, scale: 1.0, guide_delta_ms: -6.8}
-  - {name: Kt_front, path: front.motor.kt_nm_per_a, delta: -0.01, unit: Nm/A, scale: 1.0, guide_delta_ms: -6.6}
-  - {name: Kt_rear, path: rear.motor.kt_nm_per_a, delta: -0.02, unit: Nm/A, scale: 1.0, guide_delta_ms: -56.8}
+  - {name: Kt_front, path: front.motor.kt_fixed_torque_nm_per_a, delta: -0.01, unit: Nm/A, scale: 1.0, guide_delta_ms: -6.6}
+  - {name: Kt_rear, path: rear.motor.kt_fixed_torque_nm_per_a, delta: -0.02, unit: Nm/A, scale: 1.0, guide_delta_ms: -56.8}
   - {name: T_max_front, path: front.motor.peak_torque_nm, delta: 1, unit: Nm, scale: 1.0, guide_delta_ms: 4.6}
   - {name: T_max_rear, path: rear.motor.peak_torque_nm, delta: 2, unit: Nm, scale: 1.0, guide_delta_ms: -20.7}
   - {name: N_front, path: front.gear_ratio, delta: 0.5, unit: "-", scale: 1.0, guide_delta_ms: 10.6}

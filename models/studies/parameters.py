@@ -4,9 +4,13 @@
 (deep copy + setattr + ``Vehicle.validate``, ~0.1 ms, where ``replace_path`` round-trips through
 OmegaConf in ~40 ms). Besides the dataclass fields two derived paths exist:
 
-    front.motor.peak_torque_nm / rear.motor.peak_torque_nm
+    <axle>.motor.peak_torque_nm
         T_max = Kt * I_phase,max; setting it sets ``phase_current_limit_a = T_max / Kt`` with the
         axle's Kt after the other changes (the controller current is what limits the torque).
+    <axle>.motor.kt_fixed_torque_nm_per_a
+        Kt (and ke, when ke follows Kt) at constant peak torque: the phase-current limit becomes
+        T_max / Kt_new, so only the back-EMF speed limit and the I^2 R losses move. Reading it
+        gives Kt. (Plain ``kt_nm_per_a`` moves Kt at constant current, so T_max moves too.)
 """
 
 from __future__ import annotations
@@ -18,7 +22,8 @@ from typing import Any, Mapping
 
 from models.params import Vehicle, VehicleConfigError
 
-DERIVED = ("front.motor.peak_torque_nm", "rear.motor.peak_torque_nm")
+DERIVED = tuple(f"{axle}.motor.{name}" for axle in ("front", "rear")
+                for name in ("peak_torque_nm", "kt_fixed_torque_nm_per_a"))
 
 
 def _walk(vehicle: Vehicle, path: str) -> tuple[Any, str]:
@@ -35,6 +40,8 @@ def _walk(vehicle: Vehicle, path: str) -> tuple[Any, str]:
 
 def get_param(vehicle: Vehicle, path: str) -> Any:
     """Value of a dotted parameter (dataclass field or one of ``DERIVED``)."""
+    if path.endswith(".kt_fixed_torque_nm_per_a"):
+        path = path.replace("kt_fixed_torque_nm_per_a", "kt_nm_per_a")
     node, key = _walk(vehicle, path)
     return getattr(node, key)
 
@@ -60,9 +67,15 @@ def with_params(vehicle: Vehicle, changes: Mapping[str, Any]) -> Vehicle:
         if dataclasses.is_dataclass(old) or isinstance(value, Mapping):
             raise VehicleConfigError(f"vehicle.{path}: a group, not a parameter")
         setattr(node, key, value)
-    for path, torque_nm in derived.items():
-        motor, _ = _walk(out, path)
-        motor.phase_current_limit_a = float(torque_nm) / motor.kt_nm_per_a
+    for path, value in sorted(derived.items(), key=lambda kv: "peak_torque" in kv[0]):
+        motor, _ = _walk(out, path.rsplit(".", 1)[0] + ".kt_nm_per_a")
+        key = path.rsplit(".", 1)[1]
+        if key == "kt_fixed_torque_nm_per_a":
+            torque_nm = motor.peak_torque_nm
+            motor.kt_nm_per_a = float(value)
+            motor.phase_current_limit_a = torque_nm / motor.kt_nm_per_a
+        else:
+            motor.phase_current_limit_a = float(value) / motor.kt_nm_per_a
     return out.validate()
 
 

@@ -83,3 +83,19 @@ def test_peak_torque_sets_phase_current_through_kt(wr217e):
     v = with_params(wr217e, {"front.motor.kt_nm_per_a": 0.12, "front.motor.peak_torque_nm": 30.0})
     assert v.front.motor.phase_current_limit_a == pytest.approx(30.0 / 0.12)
     assert get_param(v, "front.motor.peak_torque_nm") == pytest.approx(30.0)
+
+
+def test_kt_at_fixed_torque_moves_current_not_torque(wr217e):
+    v = with_params(wr217e, {"rear.motor.kt_fixed_torque_nm_per_a": 0.197})
+    assert v.rear.motor.kt_nm_per_a == 0.197
+    assert v.rear.motor.peak_torque_nm == pytest.approx(wr217e.rear.motor.peak_torque_nm)
+    assert v.rear.motor.phase_current_limit_a > wr217e.rear.motor.phase_current_limit_a
+    assert get_param(wr217e, "rear.motor.kt_fixed_torque_nm_per_a") == 0.217
+
+
+def test_lower_rear_kt_at_fixed_torque_raises_top_speed_and_is_quicker(wr217e, accel):
+    """The rear motors hit their back-EMF speed before 75 m: a lower ke lets them run on."""
+    base = accel(wr217e)
+    low = accel(with_params(wr217e, {"rear.motor.kt_fixed_torque_nm_per_a": 0.197}))
+    assert low["final_speed_mps"] > base["final_speed_mps"]
+    assert low["time_s"] < base["time_s"]
