@@ -65,3 +65,21 @@ def test_track_eta_used_when_dyno_lacks_wheel_runs(car, dyno, track):
     # no cell counts: pack R stays in the provenance, no cell override
     assert "accumulator.cell_resistance_ohm" not in rep.update.overrides
     assert rep.update.provenance["accumulator.pack_resistance_ohm"]["status"] == "ok"
+
+
+def test_overrides_apply_to_the_design_vehicle(inputs):
+    """Contract with the simulator: every override is a valid field of models.params.Vehicle."""
+    params = pytest.importorskip("models.params")
+    yaml = pytest.importorskip("yaml")
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[2] / "conf" / "vehicle" / "wr217e.yaml"
+    if not path.exists():
+        pytest.skip("no design vehicle conf/vehicle/wr217e.yaml")
+    vehicle = params.vehicle_from_config(yaml.safe_load(path.read_text()))
+    rep = calibrate(inputs)
+    assert len(rep.update.overrides) >= 10
+    for key, value in rep.update.overrides.items():
+        vehicle = params.replace_path(vehicle, key, value)  # re-validates, names the field
+    d = params.vehicle_to_dict(vehicle)
+    assert d["rear"]["motor"]["kt_nm_per_a"] == rep.update.overrides["rear.motor.kt_nm_per_a"]
+    assert d["regen_enabled"] is False
