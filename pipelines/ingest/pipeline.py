@@ -221,15 +221,19 @@ def _ingest_run(manifest: Manifest, rs: RunSpec, cat, outdir: Path, staging: Pat
             return res, None
         mapped: list[MappedFile] = []
         for fs, prof, dbc in profiles:
+            found: list[Problem] = []  # what the reader and mapping saw before a fatal problem
             try:
                 tab = read_file(fs, prof, dbc)
+                found = tab.problems
                 m = map_table(tab, prof, units, fs.path, fs.time_offset_s)
+                found = m.problems
                 m = validate.check_time(m)
                 validate.check_gaps(m)
                 validate.check_ranges(m)
                 problems.extend(m.problems)
                 mapped.append(m)
             except IngestError as exc:
+                problems.extend(found)
                 problems.append(exc.problem)
         if len(mapped) < len(rs.files):
             problems.append(Problem("error", "run_failed", f"run not ingested: {len(rs.files) - len(mapped)} of its "

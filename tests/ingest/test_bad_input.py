@@ -176,3 +176,26 @@ def test_truncated_can_logs_are_reported_not_silently_short(tmp_path, suffix):
     tab = read_file(spec, load_profile("wr217e_can"), tmp_path / "c.dbc")
     trunc = [x for x in tab.problems if x.code == "truncated"]
     assert trunc and trunc[0].row_kind == "frame" and 0 < trunc[0].row < len(t)
+
+
+def test_trailing_delimiters_keep_rows_and_overlong_rows_are_counted(tmp_path, outputs):
+    lines = _csv(dyno_frame()).splitlines()
+    text = "\n".join([lines[0]] + [ln + "," for ln in lines[1:]]) + "\n"  # every data row ends with ','
+    rep = ingest_testday(_day(tmp_path / "a", "bad.csv", text), *outputs)
+    assert "bad" in rep.by_status("ingested") and not [p for p in rep.problems if p.code == "bad_row"]
+    lines[40] = lines[40] + ",1,2"
+    rep = ingest_testday(_day(tmp_path / "b", "bad.csv", "\n".join(lines) + "\n"), outputs[0], outputs[1].with_name("c2.duckdb"))
+    (p,) = [p for p in rep.problems if p.code == "bad_row"]
+    assert "1 data row(s)" in p.message
+    from pipelines.ingest import load_run
+    out, _ = load_run(outputs[0], "day", "bad")
+    assert len(out) == len(dyno_frame()) - 1
+
+
+def test_every_row_too_long_is_never_silently_cut(tmp_path, outputs):
+    lines = _csv(dyno_frame()).splitlines()
+    text = "\n".join([lines[0]] + [ln + ",7" for ln in lines[1:]]) + "\n"
+    rep = ingest_testday(_day(tmp_path, "bad.csv", text), *outputs)
+    (p,) = [p for p in rep.problems if p.code == "bad_row"]
+    assert "200 data row(s)" in p.message
+    assert "bad" in rep.by_status("failed")  # nothing left to ingest, and it says so

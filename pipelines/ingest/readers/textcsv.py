@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import io
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -17,23 +18,16 @@ def parse_numeric_body(text: str, names: list[str], first_line: int, file: str) 
     and channel), a truncated last line, rows with too many fields.
     """
     problems: list[Problem] = []
-    bad_lines: list[int] = []
-
-    def on_bad(fields):
-        bad_lines.append(len(fields))
-        return None
-
+    k = len(names)
     try:
-        df = pd.read_csv(io.StringIO(text), header=None, names=names, dtype=str, skip_blank_lines=False,
-                         keep_default_na=False, engine="python", on_bad_lines=on_bad, skipinitialspace=True)
+        df, lines, n_bad = _read_fields(text, k, first_line)
     except Exception as exc:  # pandas raises several types on corrupt text
         raise error("corrupt_file", f"cannot parse the data block: {exc}", file=file) from None
-    if bad_lines:
-        problems.append(Problem("warning", "bad_row", f"{len(bad_lines)} data row(s) have more fields than the "
-                                f"{len(names)} channels and were skipped", file=file))
-    lines = first_line + np.arange(len(df), dtype=np.int64)
-    if bad_lines:  # line numbers are unreliable after skipped rows; recount from the raw text
-        lines = _line_numbers(text, len(names), first_line)[: len(df)]
+    if n_bad:
+        first_bad, count = n_bad
+        problems.append(Problem("warning", "bad_row", f"{count} data row(s) have more fields than the {k} "
+                                "channels and were skipped", file=file, row=first_bad, row_kind="line"))
+    df.columns = names
     df = df.fillna("")
     blank = (df == "").all(axis=1).to_numpy()
     df = df.loc[~blank]
@@ -61,12 +55,39 @@ def parse_numeric_body(text: str, names: list[str], first_line: int, file: str) 
     return cols, lines, problems
 
 
-def _line_numbers(text: str, n_fields: int, first_line: int) -> np.ndarray:
-    out = []
-    for i, line in enumerate(text.split("\n")):
-        if line.count(",") + 1 <= n_fields:
-            out.append(first_line + i)
-    return np.asarray(out, dtype=np.int64)
+def _read_fields(text: str, k: int, first_line: int):
+    """Rows of ``text`` as ``k`` string columns, their file lines, and (first line, count) of
+    rows with extra non-empty fields (skipped). Extra empty fields (a trailing delimiter) are
+    dropped; short rows are padded with "". The C parser reads regular files; rows of uneven
+    width go through the csv module, so no field is ever lost silently."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", pd.errors.ParserWarning)
+            raw = pd.read_csv(io.StringIO(text), header=None, dtype=str, skip_blank_lines=False,
+                              keep_default_na=False, index_col=False, skipinitialspace=True, engine="c")
+        raw = raw.fillna("")
+        lines = first_line + np.arange(len(raw), dtype=np.int64)
+        if raw.shape[1] > k:
+            extra = (raw.iloc[:, k:] != "").any(axis=1).to_numpy()
+            n_bad = (int(lines[extra][0]), int(extra.sum())) if extra.any() else None
+            raw, lines = raw.loc[~extra].iloc[:, :k], lines[~extra]
+        else:
+            n_bad = None
+            for j in range(raw.shape[1], k):
+                raw[j] = ""
+        return raw.reset_index(drop=True), lines, n_bad
+    except (pd.errors.ParserError, pd.errors.ParserWarning, pd.errors.EmptyDataError):
+        pass
+    import csv
+    rows, lines, bad = [], [], []
+    for i, fields in enumerate(csv.reader(io.StringIO(text), skipinitialspace=True)):
+        if len(fields) > k and any(f.strip() for f in fields[k:]):
+            bad.append(first_line + i)
+            continue
+        rows.append((fields + [""] * k)[:k])
+        lines.append(first_line + i)
+    return (pd.DataFrame(rows, columns=range(k), dtype=str), np.asarray(lines, np.int64),
+            (bad[0], len(bad)) if bad else None)
 
 
 def read_text(path, file: str) -> str:
