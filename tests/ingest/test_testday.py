@@ -93,8 +93,8 @@ def test_run_ids_cannot_carry_paths_or_sql(tmp_path):
     assert not m.runs and any(p.code == "bad_field" and "run id" in p.message for p in problems)
 
 
-def test_alias_bomb_is_handled_quickly(tmp_path):
-    import time
+def test_alias_bomb_is_walked_once_per_node(tmp_path, monkeypatch):
+    from pipelines.ingest import testday
     root = tmp_path / "bomb"
     root.mkdir()
     lines = ['a0: &a0 ["x", "x", "x", "x", "x", "x", "x", "x", "x"]']
@@ -102,7 +102,10 @@ def test_alias_bomb_is_handled_quickly(tmp_path):
         lines.append(f"a{i}: &a{i} [*a{i - 1}, *a{i - 1}, *a{i - 1}, *a{i - 1}, *a{i - 1}, *a{i - 1}, *a{i - 1}, *a{i - 1}, *a{i - 1}]")
     lines.append("notes: *a9")
     (root / "testday.yaml").write_text("\n".join(lines) + "\n")
-    t0 = time.perf_counter()
-    with pytest.raises(IngestError):  # unknown fields a0..a9: rejected, after a linear walk
+    calls = []
+    real = testday._reject_targets
+    monkeypatch.setattr(testday, "_reject_targets", lambda node, where, seen=None: (calls.append(1), real(node, where, seen))[1])
+    with pytest.raises(IngestError, match="unknown field"):  # a0..a9 are not manifest fields
         load_manifest(root)
-    assert time.perf_counter() - t0 < 5.0
+    # 9**10 leaves if aliases were expanded; each distinct node is entered once (+ the shared refs)
+    assert len(calls) < 1000
