@@ -176,3 +176,20 @@ def test_regenerating_removes_stale_logs_and_protects_other_folders(tmp_path):
     with pytest.raises(FileExistsError):
         demo.build_demo(mine)
     assert (mine / "notes.txt").read_text() == "my data"
+
+
+def test_gps_start_finish_timing_matches_the_beacon(built, tmp_path):
+    """The same session timed from the noisy 10 Hz GPS trace instead of the beacon."""
+    import shutil
+    raw, processed, catalog, rep, _ = built
+    prof_dir = tmp_path / "logger"
+    shutil.copytree(demo.Path(__file__).resolve().parents[2] / "conf" / "logger", prof_dir)
+    text = (prof_dir / "motec_i2_csv.yaml").read_text()
+    (prof_dir / "motec_i2_csv.yaml").write_text("\n".join(l for l in text.splitlines() if "Beacon" not in l) + "\n")
+    rep2 = ingest_testday(raw, tmp_path / "p", tmp_path / "c.duckdb", profile_dir=prof_dir)
+    assert rep2.ok, rep2.summary()
+    _, meta_b = load_run(processed, "demo", "endurance")
+    _, meta_g = load_run(tmp_path / "p", "demo", "endurance")
+    assert {lp["method"] for lp in meta_g["laps"]} == {"gps start/finish crossing"}
+    np.testing.assert_allclose([lp["lap_time_s"] for lp in meta_g["laps"][1:-1]],
+                               [lp["lap_time_s"] for lp in meta_b["laps"][1:-1]], atol=0.1)
