@@ -2,8 +2,10 @@
 defaults:
   - vehicle: wr217e
   - event: accel
+  - track: null            # lap events: default_track of the event unless track=<name>
   - _self_
 model: two_track          # point_mass | bicycle | two_track (guide Steps 1-3)
+ds_m: 0.5                 # lap events: distance grid [m]
 plots: true
 hydra:
   run:

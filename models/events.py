@@ -55,3 +55,48 @@ def accel_summary(res: AccelResult, vehicle: Vehicle) -> dict:
         if isinstance(val, float) and not math.isfinite(val):
             out[key] = None
     return out
+
+
+def lap_summary(res, vehicle: Vehicle, event: str) -> dict:
+    """Summary of a lap-solver run (skidpad, autocross, endurance): lap times, energy at the
+    terminals (the energy meter) and at the cells, peak powers, SOC at the end."""
+    c = res.columns
+    v = c["speed_mps"]
+    r = vehicle.tire_radius_m
+    elec = res.has_electrical
+    out = {
+        "event": event,
+        "vehicle": vehicle.name,
+        "track": res.track,
+        "laps": len(res.lap_times_s),
+        "distance_m": float(c["distance_m"][-1] + (c["distance_m"][1] - c["distance_m"][0])),
+        "time_s": res.time_s,
+        "lap_times_s": [float(x) for x in res.lap_times_s],
+        "best_lap_s": float(min(res.lap_times_s)),
+        "mean_speed_mps": float(np.mean(v)),
+        "max_speed_mps": float(v.max()),
+        "min_speed_mps": float(v.min()),
+        "peak_lat_accel_g": float(np.abs(c["accel_lat_mps2"]).max() / G_MPS2),
+        "peak_long_accel_g": float(c["accel_long_mps2"].max() / G_MPS2),
+        "peak_decel_g": float(-c["accel_long_mps2"].min() / G_MPS2),
+        "peak_mech_power_kw": float(c["p_mech_w"].max() / 1e3),
+        "peak_elec_power_kw": float(c["p_terminal_w"].max() / 1e3) if elec else None,
+        "energy_terminal_kwh": float(sum(res.lap_energy_terminal_wh) / 1e3) if elec else None,
+        "energy_cells_kwh": float(sum(res.lap_energy_cells_wh) / 1e3) if elec else None,
+        "lap_energy_terminal_wh": ([float(x) for x in res.lap_energy_terminal_wh]
+                                   if elec else None),
+        "mean_elec_power_kw": (float(sum(res.lap_energy_terminal_wh) * 3.6 / res.time_s)
+                               if elec else None),
+        "soc_end": res.soc_end if elec else None,
+        "min_pack_voltage_v": float(np.nanmin(c["pack_voltage_v"])) if elec else None,
+        "peak_tire_torque_nm": {k: float((c[f"fx_n_{k}"] * r).max()) for k in TIRES},
+        "peak_tire_power_kw": {k: float((c[f"fx_n_{k}"] * v).max() / 1e3) for k in TIRES},
+        "peak_phase_current_a": {k: float(c[f"phase_current_a_{k}"].max()) for k in TIRES},
+        "load_transfer_nonconverged": res.nonconverged,
+        "max_drive_deficit_n": res.max_drive_deficit_n,
+        "warnings": list(res.warnings),
+    }
+    for key, val in list(out.items()):
+        if isinstance(val, float) and not math.isfinite(val):
+            out[key] = None
+    return out

@@ -15,9 +15,11 @@ import pandas as pd
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from models.events import accel_summary
+from models.events import accel_summary, lap_summary
+from models.solvers.lap import LapError, LapSettings, run_laps
+from models.track import TrackError, load_track, track_from_config
 from pipelines.config import CONF_DIR
-from models.params import VehicleConfigError, vehicle_from_config, vehicle_to_dict
+from models.params import VehicleConfigError, replace_path, vehicle_from_config, vehicle_to_dict
 from models.solvers.accel import SimulationError, run_accel
 
 log = logging.getLogger("lapcal.sim")
@@ -28,8 +30,11 @@ def run_event(cfg: DictConfig, out_dir: Path) -> dict:
     vehicle = vehicle_from_config(cfg.vehicle)
     event = cfg.event
     out_dir.mkdir(parents=True, exist_ok=True)
+    if event.get("kind") == "lap":
+        return _run_lap_event(cfg, vehicle, out_dir)
     if event.name != "accel":
-        raise ValueError(f"event.name = {event.name!r}: expected one of ['accel']")
+        raise ValueError(f"event.name = {event.name!r}: expected accel, skidpad, autocross or "
+                         "endurance")
     res = run_accel(vehicle, distance_m=event.distance_m, dt_s=event.dt_s, model=cfg.model,
                     max_time_s=event.max_time_s, tol_mps2=event.tol_mps2,
                     max_iter=event.max_iter)
@@ -45,17 +50,44 @@ def run_event(cfg: DictConfig, out_dir: Path) -> dict:
     return summary
 
 
+def _run_lap_event(cfg: DictConfig, vehicle, out_dir: Path) -> dict:
+    event = cfg.event
+    track_cfg = cfg.get("track")
+    track = (track_from_config(track_cfg) if track_cfg else
+             load_track(event.default_track, ds_m=cfg.get("ds_m", 0.5)))
+    if event.get("software_limit_w") is not None:
+        vehicle = replace_path(vehicle, "power_limit.software_limit_w",
+                               float(event.software_limit_w))
+    laps = event.get("laps")
+    if laps is None:
+        laps = max(1, round(event.distance_km * 1000.0 / track.length_m))
+    res = run_laps(vehicle, track, n_laps=int(laps) if track.closed else 1,
+                   standing_start=bool(event.standing_start),
+                   settings=LapSettings(model=cfg.model))
+    summary = lap_summary(res, vehicle, event.name)
+    for w in res.warnings:
+        log.warning(w)
+    pd.DataFrame(res.columns).to_parquet(out_dir / "trace.parquet", index=False)
+    summary["vehicle_params"] = vehicle_to_dict(vehicle)
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    if cfg.get("plots", True):
+        from reports.lap_plots import write_lap_plots
+        write_lap_plots(res, vehicle, out_dir)
+    return summary
+
+
 @hydra.main(config_path=str(CONF_DIR), config_name="sim", version_base="1.3")
 def _app(cfg: DictConfig) -> None:
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
         summary = run_event(cfg, out_dir)
-    except (VehicleConfigError, SimulationError, ValueError) as exc:
+    except (VehicleConfigError, SimulationError, LapError, TrackError, ValueError) as exc:
         print(f"lapcal-sim: error: {exc}", file=sys.stderr)
         sys.exit(2)
     keys = ("time_s", "final_speed_mps", "initial_accel_g", "power_limit_onset_s",
-            "peak_mech_power_kw", "peak_elec_power_kw")
-    print(json.dumps({k: summary[k] for k in keys}))
+            "peak_mech_power_kw", "peak_elec_power_kw", "energy_terminal_kwh", "soc_end",
+            "best_lap_s")
+    print(json.dumps({k: summary[k] for k in keys if k in summary}))
     print(f"outputs: {out_dir}")
 
 

@@ -1,0 +1,476 @@
+"""Distance-domain quasi-steady-state lap solver (guide, Step 3: the two-track autocross model).
+
+What it assumes (and so what it cannot show): the car is always in a quasi-steady state on the
+driven line of the track (no transients of suspension, yaw or tire relaxation), the driver uses all
+of the grip or the drive (never less, except where a later corner forces braking), braking is by
+friction brakes on all four tires with an ideal balance (each at its grip), lateral load transfer per
+axle follows ``lltd_front``, and the pack's SOC is frozen within one pass of the speed profile
+(it is integrated exactly in the energy pass).
+
+1. Cornering limit v_corner(kappa): the highest speed at which the two-track model carries the
+   turn's lateral force m v^2 kappa (downforce, lateral load transfer, load sensitivity) *and*
+   still has the drive force to hold the speed against drag and rolling resistance (traction
+   ellipse). Tabulated over |kappa| (log grid) by bisection, interpolated log-log.
+2. Backward pass: v_{i-1}^2 = v_i^2 + 2 d_i ds with d_i the largest braking deceleration,
+   capped at v_corner: the fastest a node can be passed and every corner ahead still made.
+3. Forward pass: v_{i+1}^2 = v_i^2 + 2 a_i ds with a_i the largest acceleration at node i
+   (``quasi_static.max_accel``: load transfer, ellipse, motors, power limits, pack sag), capped by
+   the backward pass, so every segment of the result is drivable (taking min(forward, backward)
+   of two independent passes would ask for more than the car has where they cross). Closed laps
+   start both passes at the slowest corner's apex, where v = v_corner.
+4. An energy pass then walks the profile in order: the tractive force
+   the profile needs, F = m a + drag + rolling + m g sin(grade), is shared among the driven tires in
+   proportion to what each can give (the guide's rule) and turned into motor currents, losses, DC
+   power, pack current, voltage and SOC (coulomb counting).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from models.accumulator import current_for_power_a, ocv_v
+from models.aero import downforce_n, drag_n
+from models.drive import (FX, FY, FZ, GRIP, I_PHASE, MOTOR, N_WORK_ROWS, P_DC, P_LOSS, T_MOTOR,
+                          W_MOTOR, grip_capacity, motor_caps, motor_states)
+from models.kernel import MODEL_CODES, VehicleKernel, pack
+from models.params import G_MPS2, Vehicle
+from models.solvers.quasi_static import max_accel, max_decel
+from models.track import Track
+
+TIRES = ("fl", "fr", "rl", "rr")
+SCALAR_COLUMNS = ["distance_m", "time_s", "lap", "curvature_1pm", "grade_rad", "speed_mps",
+                  "v_corner_mps", "accel_long_mps2", "accel_lat_mps2", "drag_n", "downforce_n",
+                  "tractive_force_n", "brake_force_n", "p_mech_w", "p_terminal_w", "p_cells_w",
+                  "p_pack_loss_w", "p_motor_loss_w", "pack_voltage_v", "pack_current_a", "soc",
+                  "ocv_v", "energy_terminal_wh", "energy_cells_wh", "drive_deficit_n"]
+TIRE_BLOCKS = [("fz_n", FZ), ("fx_n", FX), ("fy_n", FY), ("fx_grip_n", GRIP),
+               ("fx_motor_n", MOTOR), ("motor_speed_radps", W_MOTOR),
+               ("motor_torque_nm", T_MOTOR), ("phase_current_a", I_PHASE),
+               ("p_motor_loss_w", P_LOSS), ("p_dc_w", P_DC)]
+N_SCALAR = len(SCALAR_COLUMNS)
+N_COLS = N_SCALAR + 4 * len(TIRE_BLOCKS)
+_BLOCK_ROWS = np.array([row for _, row in TIRE_BLOCKS], dtype=np.int64)
+KAPPA_MIN_1PM = 1e-4  # below this a node is a straight for the cornering limit (R > 10 km)
+V_CEILING_MPS = 150.0
+
+
+class LapError(ValueError):
+    """The lap cannot be driven with these settings (the message says why)."""
+
+
+@njit(cache=True)
+def _corner_feasible(p, model, v, kappa, v_dc, w):
+    """Can the car hold speed v on curvature kappa (lateral grip, and drive left for drag)?"""
+    ay = v * v * kappa
+    util = grip_capacity(p, model, v, 0.0, ay, w)
+    if util >= 1.0:
+        return False
+    motor_caps(p, v, kappa, v_dc, w)
+    avail = 0.0
+    fz_total = 0.0
+    for i in range(4):
+        fz_total += w[FZ, i]
+        if p.driven[i // 2] != 0.0:
+            avail += min(w[GRIP, i], w[MOTOR, i])
+    return avail >= drag_n(p.rho, p.c_d, p.area_m2, v) + p.c_rr * fz_total
+
+
+@njit(cache=True)
+def corner_speed_table(p, model, kappas, v_dc, out_v):
+    """Cornering-limited speed [m/s] for each |kappa| in kappas (bisection to 1e-4 m/s)."""
+    w = np.zeros((N_WORK_ROWS, 4))
+    for j in range(kappas.shape[0]):
+        k = kappas[j]
+        lo, hi = 0.0, V_CEILING_MPS
+        if _corner_feasible(p, model, hi, k, v_dc, w):
+            out_v[j] = math.inf
+            continue
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if _corner_feasible(p, model, mid, k, v_dc, w):
+                lo = mid
+            else:
+                hi = mid
+            if hi - lo < 1e-4:
+                break
+        out_v[j] = lo
+
+
+@njit(cache=True)
+def _interp_corner(tab_logk, tab_logv, kappa):
+    k = abs(kappa)
+    if k < KAPPA_MIN_1PM:
+        return math.inf
+    x = math.log(k)
+    n = tab_logk.shape[0]
+    if x >= tab_logk[n - 1]:
+        return math.exp(tab_logv[n - 1])
+    j = int((x - tab_logk[0]) / (tab_logk[1] - tab_logk[0]))
+    j = min(max(j, 0), n - 2)
+    f = (x - tab_logk[j]) / (tab_logk[j + 1] - tab_logk[j])
+    lv = tab_logv[j] + f * (tab_logv[j + 1] - tab_logv[j])
+    return math.exp(lv)
+
+
+@njit(cache=True)
+def speed_profile(p, model, kappa, grade, ds, closed, v_start, tab_logk, tab_logv, ocv_nodes,
+                  elec, tol, max_iter, v_tol, v_iter, v_out, vc_out):
+    """Fill v_out (speed at each node) and vc_out (cornering limit), with the pack OCV expected
+    at each node (ocv_nodes: from the SOC the energy pass predicts). Returns non-converged
+    load-transfer solves. Open tracks start at v_start and end free."""
+    n = kappa.shape[0]
+    w = np.zeros((N_WORK_ROWS, 4))
+    for i in range(n):
+        vc_out[i] = _interp_corner(tab_logk, tab_logv, kappa[i])
+    if closed:
+        i0 = 0
+        for i in range(n):
+            if vc_out[i] < vc_out[i0]:
+                i0 = i
+        if not math.isfinite(vc_out[i0]):
+            i0 = 0
+    else:
+        i0 = 0
+    bad = 0
+    steps = n if closed else n - 1
+    # backward first: the highest speed at each node from which every corner ahead can still be
+    # made; then forward, capped by it, so every segment of the result is drivable both ways
+    bwd = np.empty(n)
+    if closed:
+        bwd[i0] = vc_out[i0]
+        start = i0
+    else:
+        bwd[n - 1] = vc_out[n - 1]
+        start = n - 1
+    d = 0.0
+    for j in range(steps):
+        i = (start - j) % n
+        pv = (i - 1) % n
+        v = min(bwd[i], V_CEILING_MPS)
+        d, its, ok = max_decel(p, model, v, v * v * kappa[i], d, tol, max_iter, w)
+        if not ok:
+            bad += 1
+        d_net = d + G_MPS2 * math.sin(grade[pv])
+        v2 = v * v + 2.0 * d_net * ds
+        vp = math.sqrt(v2) if v2 > 0.0 else 0.0
+        vp = min(vp, vc_out[pv])
+        if closed and j == steps - 1:
+            bwd[pv] = min(bwd[pv], vp)
+        else:
+            bwd[pv] = vp
+    fwd = v_out
+    fwd[i0] = bwd[i0] if closed else min(v_start, bwd[0])
+    a = 0.0
+    v_dc = ocv_nodes[i0]
+    for j in range(steps):
+        i = (i0 + j) % n
+        nx = (i + 1) % n
+        v = fwd[i]
+        a, its, ok, k, cur, vt = max_accel(p, model, v, v * v * kappa[i], kappa[i], elec,
+                                           ocv_nodes[i], v_dc, a, tol, max_iter, v_tol, v_iter, w)
+        if elec:
+            v_dc = vt
+        if not ok:
+            bad += 1
+        a_net = a - G_MPS2 * math.sin(grade[i])
+        v2 = v * v + 2.0 * a_net * ds
+        vn = math.sqrt(v2) if v2 > 0.0 else 0.0
+        vn = min(vn, bwd[nx])
+        if closed and j == steps - 1:
+            fwd[nx] = min(fwd[nx], vn)
+        else:
+            fwd[nx] = vn
+    return bad
+
+
+
+@njit(cache=True)
+def energy_pass(p, model, kappa, grade, ds, closed, v, vc, v_next, soc0, lap, t0, e_term0,
+                e_cell0, out):
+    """Walk the speed profile v in order, filling one row of out per node; on a closed track the
+    last segment runs to v_next (the next lap's start speed). Returns (time at the end, SOC at the
+    end, terminal energy [J], cell energy [J], largest drive deficit [N])."""
+    n = v.shape[0]
+    w = np.zeros((N_WORK_ROWS, 4))
+    soc = soc0
+    elec = p.has_acc and (p.ideal[0] + p.ideal[1] < p.driven[0] + p.driven[1])
+    ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc) if p.has_acc else math.nan
+    v_dc = ocv if elec else 1e9
+    t = t0
+    e_term = e_term0
+    e_cell = e_cell0
+    worst_deficit = 0.0
+    m = p.mass_kg
+    for i in range(n):
+        last = i == n - 1
+        if last:
+            vn = v_next if closed else v[i]
+        else:
+            vn = v[i + 1]
+        vi = v[i]
+        a = (vn * vn - vi * vi) / (2.0 * ds) if not (last and not closed) else 0.0
+        ay = vi * vi * kappa[i]
+        grip_capacity(p, model, vi, a, ay, w)
+        fz_total = 0.0
+        for q in range(4):
+            fz_total += w[FZ, q]
+        drag = drag_n(p.rho, p.c_d, p.area_m2, vi)
+        f_req = m * a + drag + p.c_rr * fz_total + m * G_MPS2 * math.sin(grade[i])
+        # the drive shares f_req in proportion to each tire's capacity at the DC voltage; the
+        # voltage follows from the current that draws (V = OCV - I R): two refinements suffice
+        # because the current is set by f_req, the voltage only moves the shares
+        p_dc = 0.0
+        cur = 0.0
+        brake = 0.0
+        deficit = 0.0
+        for _ in range(3 if elec else 1):
+            motor_caps(p, vi, kappa[i], v_dc, w)
+            brake = 0.0
+            cap_total = 0.0
+            for q in range(4):
+                cap = min(w[GRIP, q], w[MOTOR, q]) if p.driven[q // 2] != 0.0 else 0.0
+                w[FX, q] = cap
+                cap_total += cap
+            if f_req > 0.0:
+                if cap_total > 0.0:
+                    share = min(f_req / cap_total, 1.0)
+                    for q in range(4):
+                        w[FX, q] *= share
+                deficit = max(f_req - cap_total, 0.0)
+            else:
+                deficit = 0.0
+                regen = 0.0
+                if p.regen and cap_total > 0.0:
+                    share = min(-f_req / cap_total, 1.0)
+                    for q in range(4):
+                        w[FX, q] *= -share
+                        regen -= w[FX, q]
+                else:
+                    for q in range(4):
+                        w[FX, q] = 0.0
+                brake = f_req + regen  # friction brakes take the rest (negative)
+            if not elec:
+                break
+            p_dc = motor_states(p, vi, kappa[i], w)
+            cur = current_for_power_a(ocv, p.r_pack, p_dc)
+            if math.isnan(cur):
+                cur = ocv / (2.0 * p.r_pack)
+            v_new = ocv - cur * p.r_pack
+            if abs(v_new - v_dc) < 0.05:
+                break
+            v_dc = v_new
+        if not elec:
+            for q in range(4):
+                for r in (W_MOTOR, T_MOTOR, I_PHASE, P_LOSS, P_DC):
+                    w[r, q] = 0.0
+        worst_deficit = max(worst_deficit, deficit)
+        p_mech = 0.0
+        for q in range(4):
+            p_mech += w[FX, q] * vi
+        dt = 2.0 * ds / (vi + vn) if vi + vn > 0.0 else 0.0
+        row = out[i]
+        row[0] = i * ds
+        row[1] = t
+        row[2] = lap
+        row[3] = kappa[i]
+        row[4] = grade[i]
+        row[5] = vi
+        row[6] = vc[i]
+        row[7] = a
+        row[8] = ay
+        row[9] = drag
+        row[10] = downforce_n(p.rho, p.c_df, p.area_m2, vi)
+        row[11] = f_req
+        row[12] = brake
+        row[13] = p_mech
+        row[14] = p_dc
+        row[15] = ocv * cur if elec else 0.0
+        row[16] = cur * cur * p.r_pack if elec else 0.0
+        p_loss = 0.0
+        for q in range(4):
+            p_loss += w[P_LOSS, q]
+        row[17] = p_loss
+        row[18] = ocv - cur * p.r_pack if elec else math.nan
+        row[19] = cur
+        row[20] = soc
+        row[21] = ocv if elec else math.nan
+        row[22] = e_term / 3600.0
+        row[23] = e_cell / 3600.0
+        row[24] = deficit
+        col = N_SCALAR
+        for b in range(_BLOCK_ROWS.shape[0]):
+            for q in range(4):
+                row[col] = w[_BLOCK_ROWS[b], q]
+                col += 1
+        # advance to the next node
+        t += dt
+        e_term += p_dc * dt
+        if elec:
+            e_cell += ocv * cur * dt
+            soc -= cur * dt / p.capacity_c
+            v_dc = ocv - cur * p.r_pack
+            ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc)
+    return t, soc, e_term, e_cell, worst_deficit
+
+
+@dataclass
+class LapSettings:
+    """Numerical settings of the lap solver."""
+
+    model: str = "two_track"
+    tol_mps2: float = 1e-6
+    max_iter: int = 50
+    v_tol_v: float = 0.02
+    v_iter: int = 20
+    table_points: int = 160
+
+
+@dataclass
+class LapResult:
+    """A lap (or a run of laps); ``columns`` per node, per tire ``_fl`` ... ."""
+
+    columns: dict[str, np.ndarray]
+    track: str
+    closed: bool
+    lap_times_s: list[float]
+    lap_energy_terminal_wh: list[float]
+    lap_energy_cells_wh: list[float]
+    nonconverged: int
+    max_drive_deficit_n: float
+    has_electrical: bool
+    soc_end: float
+    profiles_computed: int = 1
+    warnings: list[str] = field(default_factory=list)
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.columns[key]
+
+    @property
+    def time_s(self) -> float:
+        return float(sum(self.lap_times_s))
+
+
+def column_names() -> list[str]:
+    names = list(SCALAR_COLUMNS)
+    for block, _ in TIRE_BLOCKS:
+        names += [f"{block}_{t}" for t in TIRES]
+    return names
+
+
+def _corner_table(p: VehicleKernel, model: int, ocv: float, points: int):
+    kappas = np.geomspace(KAPPA_MIN_1PM, 0.5, points)
+    vtab = np.empty(points)
+    corner_speed_table(p, model, kappas, ocv if math.isfinite(ocv) else 1e9, vtab)
+    if not np.all(np.isfinite(vtab[-1:])) or vtab[-1] <= 0:
+        raise LapError("the car cannot hold even a 2 m radius turn at walking pace: check mu_lat "
+                       "and mass")
+    vtab = np.minimum(vtab, V_CEILING_MPS)
+    vtab = np.maximum(vtab, 1e-3)
+    return np.log(kappas), np.log(vtab)
+
+
+def _check_pack(vehicle: Vehicle, p: VehicleKernel) -> None:
+    acc = vehicle.accumulator
+    if acc is None or not vehicle.has_motors:
+        return
+    limit = vehicle.power_limit.effective_limit_w
+    ocv_max = acc.cells_series * max(acc.ocv_v)
+    p_max = ocv_max ** 2 / (4 * acc.resistance_ohm)
+    if vehicle.power_limit.mode.value == "electrical" and p_max < limit:
+        raise LapError(
+            f"vehicle.accumulator cannot supply the power limit at any SOC: at most "
+            f"{p_max / 1e3:.1f} kW (OCV {ocv_max:.0f} V, R {acc.resistance_ohm * 1e3:.1f} mOhm) "
+            f"< {limit / 1e3:.1f} kW")
+
+
+def run_laps(vehicle: Vehicle, track: Track, n_laps: int = 1, v_start_mps: float = 0.0,
+             settings: LapSettings | None = None, standing_start: bool = True) -> LapResult:
+    """Drive ``n_laps`` of ``track`` (closed) or the open track once.
+
+    Closed track, standing_start: lap 1 from rest at the line, the rest flying; every lap's speed
+    profile is computed with the OCV its SOC is predicted to have at each node (the previous
+    lap's SOC use, shifted). standing_start=False: every lap flying.
+    """
+    s = settings or LapSettings()
+    if s.model not in MODEL_CODES:
+        raise ValueError(f"model = {s.model!r}: expected one of {sorted(MODEL_CODES)}")
+    if n_laps < 1:
+        raise ValueError(f"n_laps = {n_laps}: expected >= 1")
+    if not track.closed and n_laps != 1:
+        raise ValueError(f"track {track.name!r} is open: n_laps must be 1")
+    p = pack(vehicle.validate())
+    _check_pack(vehicle, p)
+    model = MODEL_CODES[s.model]
+    kappa = np.ascontiguousarray(track.curvature_1pm, dtype=np.float64)
+    grade = np.ascontiguousarray(track.grade_rad, dtype=np.float64)
+    n = kappa.size
+    ds = float(track.ds_m)
+    elec = bool(p.has_acc and vehicle.has_motors)
+    soc = p.soc0
+    out = np.empty((n * n_laps, N_COLS))
+    t = 0.0
+    e_term = 0.0
+    e_cell = 0.0
+    lap_times, lap_e_term, lap_e_cell = [], [], []
+    bad = 0
+    worst = 0.0
+    profiles = 0
+    warnings: list[str] = []
+    logk, logv = _corner_table(p, model, float(ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc))
+                               if p.has_acc else math.nan, s.table_points)
+    ocv_of = np.vectorize(lambda x: ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, x)) if elec else None
+
+    def profile(closed_pass: bool, v0: float, soc_nodes: np.ndarray):
+        ocv_nodes = ocv_of(soc_nodes) if elec else np.full(n, 1e9)
+        v_out, vc_out = np.empty(n), np.empty(n)
+        nb = speed_profile(p, model, kappa, grade, ds, closed_pass, v0, logk, logv, ocv_nodes,
+                           elec, s.tol_mps2, s.max_iter, s.v_tol_v, s.v_iter, v_out, vc_out)
+        return v_out, vc_out, nb
+
+    soc_drop = None  # SOC used from the line to each node on the previous lap
+    rows = None
+    for lap in range(n_laps):
+        standing = lap == 0 and standing_start
+        # the speed profile needs the OCV along the lap: predict the SOC from the previous lap's
+        # use; the first lap has none, so it is driven twice (constant SOC, then its own trace)
+        passes = 1 if soc_drop is not None else (2 if elec else 1)
+        pred = soc - soc_drop if soc_drop is not None else np.full(n, soc)
+        for _ in range(passes):
+            v_f, vc_f, nb = profile(track.closed, float(v_start_mps), pred)
+            bad += nb
+            profiles += 1
+            use_v = v_f
+            if track.closed and standing:
+                # from rest at the line; slower than the flying lap until it merges with it, and
+                # braking for what lies ahead as the flying lap does: min(forward from rest, flying)
+                v_open, _, nb = profile(False, 0.0, pred)
+                bad += nb
+                profiles += 1
+                use_v = np.minimum(v_open, v_f)
+            v_next = float(v_f[0]) if track.closed else float(use_v[-1])
+            rows = out[lap * n:(lap + 1) * n]
+            t_end, soc_end, e_term_new, e_cell_new, deficit = energy_pass(
+                p, model, kappa, grade, ds, track.closed, use_v, vc_f, v_next, soc,
+                float(lap + 1), t, e_term, e_cell, rows)
+            pred = rows[:, 20].copy()  # this lap's own SOC trace, for a second pass
+        soc_drop = soc - rows[:, 20] if elec else None
+        soc = soc_end
+        lap_times.append(t_end - t)
+        lap_e_term.append((e_term_new - e_term) / 3600.0)
+        lap_e_cell.append((e_cell_new - e_cell) / 3600.0)
+        t, e_term, e_cell = t_end, e_term_new, e_cell_new
+        worst = max(worst, deficit)
+        if elec and soc < vehicle.accumulator.min_soc and not warnings:
+            warnings.append(f"pack runs out: SOC {soc:.3f} < min_soc "
+                            f"{vehicle.accumulator.min_soc} at the end of lap {lap + 1}")
+    cols = {name: out[:, c].copy() for c, name in enumerate(column_names())}
+    cols["distance_m"] = cols["distance_m"] + np.repeat(np.arange(n_laps) * track.length_m, n)
+    return LapResult(columns=cols, track=track.name, closed=track.closed, lap_times_s=lap_times,
+                     lap_energy_terminal_wh=lap_e_term, lap_energy_cells_wh=lap_e_cell,
+                     nonconverged=int(bad), max_drive_deficit_n=float(worst),
+                     has_electrical=elec, soc_end=float(soc), profiles_computed=profiles,
+                     warnings=warnings)
