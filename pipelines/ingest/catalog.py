@@ -72,6 +72,11 @@ class Catalog:
                                [testday, run]).fetchone()
         return (row[0], row[1]) if row else (None, None)
 
+    def raw_dir_of(self, testday: str) -> str | None:
+        """The folder a test day was ingested from, if it is catalogued."""
+        row = self.con.execute("SELECT raw_dir FROM testdays WHERE testday = ?", [testday]).fetchone()
+        return row[0] if row else None
+
     def problems_of(self, testday: str, run: str):
         """Problems recorded for a run (to report an unchanged run's earlier findings)."""
         from .problems import Problem

@@ -122,6 +122,13 @@ def ingest_testday(raw_dir: Path | str, processed_root: Path | str = "data/proce
     mproblems = mproblems + [p for p in report.problems if p.code == "duplicate_content"]
     try:
         with catalog_mod.open_for_update(catalog_path) as cat:
+            other = cat.raw_dir_of(manifest.testday)
+            if other is not None and other != str(raw_dir.resolve()):
+                p = Problem("error", "testday_clash", f"test day id {manifest.testday!r} is already catalogued from "
+                            f"{other}; give this folder its own 'testday' id. Nothing ingested", file=MANIFEST_NAME)
+                report.problems = [p]
+                cat.insert_problems(manifest.testday, [p])
+                return report
             for rs in manifest.runs:
                 res, rec = _ingest_run(manifest, rs, cat, outdir, staging, units, profile_dir, force)
                 report.runs.append(res)

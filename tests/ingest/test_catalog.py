@@ -183,3 +183,16 @@ def test_unchanged_run_reports_its_earlier_problems(tmp_path, outputs):
     assert [p.code for p in r1.problems] == [p.code for p in r2.problems] == ["nan_gap"]
     assert r2.problems[0].row == 7 and r2.problems[0].run == "a"
     assert _counts(outputs[1])["problems"] == 1
+
+
+def test_two_folders_claiming_one_test_day_id_do_not_overwrite_each_other(tmp_path, outputs):
+    _day(tmp_path / "one", runs=("a",), name="lincoln")
+    _day(tmp_path / "two", runs=("b",), name="lincoln")
+    assert ingest_testday(tmp_path / "one", *outputs).by_status("ingested") == ["a"]
+    rep = ingest_testday(tmp_path / "two", *outputs)
+    assert not rep.ok and rep.problems[0].code == "testday_clash" and str(tmp_path / "one") in rep.problems[0].message
+    con = duckdb.connect(str(outputs[1]), read_only=True)
+    assert con.execute("SELECT run FROM runs").fetchall() == [("a",)]
+    assert con.execute("SELECT count(*) FROM problems WHERE code = 'testday_clash'").fetchone()[0] == 1
+    con.close()
+    assert (outputs[0] / "lincoln" / "a.parquet").is_file() and not (outputs[0] / "lincoln" / "b.parquet").exists()
