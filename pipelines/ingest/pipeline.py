@@ -123,7 +123,8 @@ def ingest_testday(raw_dir: Path | str, processed_root: Path | str = "data/proce
     try:
         with catalog_mod.open_for_update(catalog_path) as cat:
             other = cat.raw_dir_of(manifest.testday)
-            if other is not None and other != str(raw_dir.resolve()):
+            # a clash only if the other folder still exists (else the test day was moved)
+            if other is not None and other != str(raw_dir.resolve()) and (Path(other) / MANIFEST_NAME).is_file():
                 p = Problem("error", "testday_clash", f"test day id {manifest.testday!r} is already catalogued from "
                             f"{other}; give this folder its own 'testday' id. Nothing ingested", file=MANIFEST_NAME)
                 report.problems = [p]

@@ -196,3 +196,12 @@ def test_two_folders_claiming_one_test_day_id_do_not_overwrite_each_other(tmp_pa
     assert con.execute("SELECT count(*) FROM problems WHERE code = 'testday_clash'").fetchone()[0] == 1
     con.close()
     assert (outputs[0] / "lincoln" / "a.parquet").is_file() and not (outputs[0] / "lincoln" / "b.parquet").exists()
+
+
+def test_moved_test_day_folder_is_not_a_clash(tmp_path, outputs):
+    _day(tmp_path / "old" / "day", runs=("a",))
+    ingest_testday(tmp_path / "old" / "day", *outputs)
+    (tmp_path / "new").mkdir()
+    (tmp_path / "old" / "day").rename(tmp_path / "new" / "day")
+    rep = ingest_testday(tmp_path / "new" / "day", *outputs)
+    assert rep.ok and rep.by_status("unchanged") == ["a"]
