@@ -59,7 +59,7 @@ def power_flow(res: AccelResult, vehicle: Vehicle) -> dict[str, np.ndarray]:
     """Per-step power [W] at each link of the chain and the losses between them."""
     if not res.has_electrical:
         raise ValueError(f"vehicle {vehicle.name!r}: the trace has no electrical model "
-                         "(needs motors and an accumulator) so there is no power flow to break down")
+                         "(needs motors and an accumulator): no power flow to break down")
     c = res.columns
     v = c["speed_mps"]
     eta = {"f": vehicle.front.transmission_efficiency, "r": vehicle.rear.transmission_efficiency}

@@ -73,22 +73,29 @@ def _axle_coeffs(vehicle: Vehicle) -> tuple[float, float, float, float]:
     return c_f, c_r, cap_f, cap_r
 
 
+def _losses_w(total_n: np.ndarray, c_f: float, c_r: float, cap_f: float, cap_r: float):
+    """Joule loss [W] of the best (clipped optimum), worst (an end of the feasible interval) and
+    proportional (front share cap_f / (cap_f + cap_r)) splits of each total force, and the best
+    front force [N]."""
+    total = np.asarray(total_n, dtype=float)
+    lo = np.maximum(0.0, total - cap_r)
+    hi = np.minimum(cap_f, total)
+    ff = np.array([optimal_front_force_n(f, c_f, 0.0, c_r, 0.0, cap_f, cap_r) for f in total])
+
+    def loss(front):
+        return c_f * front ** 2 + c_r * (total - front) ** 2
+
+    return (loss(ff), np.maximum(loss(lo), loss(hi)), loss(total * cap_f / (cap_f + cap_r)), ff,
+            lo, hi)
+
+
 def split_table(vehicle: Vehicle, n_force: int = 721) -> dict[str, np.ndarray]:
     """Per total force [N] (0 .. all motors at peak): optimal front fraction and forces, and the
     best, worst and proportional joule losses [W]."""
     c_f, c_r, cap_f, cap_r = _axle_coeffs(vehicle)
     total = np.linspace(0.0, cap_f + cap_r, n_force)
-    ff = np.array([optimal_front_force_n(f, c_f, 0.0, c_r, 0.0, cap_f, cap_r) for f in total])
+    best, worst, prop, ff, lo, hi = _losses_w(total, c_f, c_r, cap_f, cap_r)
     fr = total - ff
-    lo = np.maximum(0.0, total - cap_r)
-    hi = np.minimum(cap_f, total)
-
-    def loss(front):
-        return c_f * front ** 2 + c_r * (total - front) ** 2
-
-    best = loss(ff)
-    worst = np.maximum(loss(lo), loss(hi))
-    prop = loss(total * cap_f / (cap_f + cap_r))
     with np.errstate(invalid="ignore", divide="ignore"):
         frac = np.where(total > 0.0, ff / total, optimal_front_fraction(c_f, c_r))
     return {"total_force_n": total, "front_fraction_opt": frac, "front_force_n": ff,
@@ -106,23 +113,13 @@ def split_figures(vehicle: Vehicle, n_force: int = 721) -> SplitFigures:
     f_lo = tab["total_force_n"][max(i - 1, 0)]
     f_hi = tab["total_force_n"][min(i + 1, n_force - 1)]
     fine = np.linspace(f_lo, f_hi, 2001)
-    lo = np.maximum(0.0, fine - cap_r)
-    hi = np.minimum(cap_f, fine)
-    ff = np.clip(fine * optimal_front_fraction(c_f, c_r), lo, hi)
-
-    def loss(front):
-        return c_f * front ** 2 + c_r * (fine - front) ** 2
-
-    sav = np.maximum(loss(lo), loss(hi)) - loss(ff)
+    best, worst, _, _, _, _ = _losses_w(fine, c_f, c_r, cap_f, cap_r)
+    sav = worst - best
     j = int(np.argmax(sav))
-    f1500 = 1500.0
-    if f1500 <= cap_f + cap_r:
-        lo1, hi1 = max(0.0, f1500 - cap_r), min(cap_f, f1500)
-        o1 = optimal_front_force_n(f1500, c_f, 0.0, c_r, 0.0, cap_f, cap_r)
-        s1 = (max(c_f * lo1 ** 2 + c_r * (f1500 - lo1) ** 2, c_f * hi1 ** 2 + c_r * (f1500 - hi1) ** 2)
-              - (c_f * o1 ** 2 + c_r * (f1500 - o1) ** 2))
-    else:
-        s1 = float("nan")
+    s1 = float("nan")
+    if 1500.0 <= cap_f + cap_r:
+        b1, w1, _, _, _, _ = _losses_w(np.array([1500.0]), c_f, c_r, cap_f, cap_r)
+        s1 = float(w1[0] - b1[0])
     return SplitFigures(vehicle=vehicle.name, c_front_w_per_n2=c_f, c_rear_w_per_n2=c_r,
                         optimal_front_fraction=optimal_front_fraction(c_f, c_r),
                         cap_front_n=cap_f, cap_rear_n=cap_r, max_total_force_n=cap_f + cap_r,
@@ -182,8 +179,9 @@ def write_torque_split_plots(vehicle: Vehicle, out_dir: Path | str, n_force: int
     tab = split_table(vehicle, max(n_force, 721))
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     ax.plot(tab["total_force_n"], tab["saving_w"] / 1e3, label="worst - best split")
-    ax.plot(tab["total_force_n"], (tab["joule_loss_proportional_w"] - tab["joule_loss_best_w"]) / 1e3,
-            ls="--", label="proportional (cap-share) - best split")
+    prop_gain_kw = (tab["joule_loss_proportional_w"] - tab["joule_loss_best_w"]) / 1e3
+    ax.plot(tab["total_force_n"], prop_gain_kw, ls="--",
+            label="proportional (cap-share) - best split")
     ax.plot([figs.max_saving_at_n], [figs.max_saving_w / 1e3], "o", color="C3",
             label=f"max {figs.max_saving_w / 1e3:.2f} kW at {figs.max_saving_at_n:.0f} N")
     ax.set(xlabel="total contact-patch force [N]", ylabel="joule-loss saving [kW]",
