@@ -118,6 +118,7 @@ def ingest_testday(raw_dir: Path | str, processed_root: Path | str = "data/proce
     outdir = processed_root / manifest.testday
     staging = Path(tempfile.mkdtemp(prefix=".ingest-", dir=_mkdir(processed_root)))
     records: dict[str, dict] = {}
+    stale: list[Path] = []
     report.problems.extend(_duplicate_content(manifest))
     mproblems = mproblems + [p for p in report.problems if p.code == "duplicate_content"]
     try:
@@ -129,6 +130,7 @@ def ingest_testday(raw_dir: Path | str, processed_root: Path | str = "data/proce
                             f"{other}; give this folder its own 'testday' id. Nothing ingested", file=MANIFEST_NAME)
                 report.problems = [p]
                 cat.insert_problems(manifest.testday, [p])
+                report.elapsed_s = time.perf_counter() - t_start
                 return report
             for rs in manifest.runs:
                 res, rec = _ingest_run(manifest, rs, cat, outdir, staging, units, profile_dir, force)
@@ -152,7 +154,7 @@ def ingest_testday(raw_dir: Path | str, processed_root: Path | str = "data/proce
             for old in cat.runs_of(manifest.testday):
                 if old not in listed:  # no longer in the manifest
                     cat.delete_run(manifest.testday, old)
-                    _unlink(store.run_path(processed_root, manifest.testday, old))
+                    stale.append(store.run_path(processed_root, manifest.testday, old))
             cat.delete_testday_problems(manifest.testday)
             cat.insert_problems(manifest.testday, [p for p in mproblems if not p.run])
             cat.upsert_testday(manifest.attributes(), str(raw_dir.resolve()),
@@ -161,9 +163,10 @@ def ingest_testday(raw_dir: Path | str, processed_root: Path | str = "data/proce
             outdir.mkdir(parents=True, exist_ok=True)
             for run, rec in records.items():
                 (staging / f"{run}.parquet").replace(outdir / f"{run}.parquet")
-            for r in report.runs:
-                if r.status == "failed" and ID_RE.match(r.run):
-                    _unlink(store.run_path(processed_root, manifest.testday, r.run))
+            stale += [store.run_path(processed_root, manifest.testday, r.run) for r in report.runs
+                      if r.status == "failed" and ID_RE.match(r.run)]
+        for p in stale:  # only once the catalog no longer points at them
+            _unlink(p)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     report.elapsed_s = time.perf_counter() - t_start
