@@ -838,6 +838,8 @@ def write_truth(path: Path, seed: int, pack: PackTruth, runs: dict, track_info: 
     def axle(m: MotorTruth) -> dict:
         return {"gear_ratio": m.gear_ratio, "transmission_efficiency": m.transmission_efficiency,
                 "motor": {"kt_nm_per_a": m.kt_nm_per_a, "phase_current_limit_a": m.phase_current_limit_a,
+                          "phase_current_limit_note": "flat in time: the controller delivers it continuously "
+                                                      "and never more (no pulse capability above it)",
                           "phase_resistance_ohm": m.phase_resistance_ohm, "no_load_current_a": m.no_load_current_a,
                           "inverter_efficiency": m.inverter_efficiency},
                 "design": {"kt_nm_per_a": m.design_kt_nm_per_a,
