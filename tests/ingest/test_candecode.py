@@ -98,3 +98,19 @@ def test_both_multiplexer_branches_are_exercised(db):
     t, ids, ext, dlc, data = _random_frames(db, 400)
     dec = decode_frames(compile_database(db), t, ids, data, dlc=dlc, extended=ext)
     assert len(dec.series["T_m0"][0]) == len(dec.series["V_m1"][0]) == 50
+
+
+def test_can_fd_payloads_longer_than_8_bytes():
+    dbc = ('VERSION ""\nNS_ :\nBS_:\nBU_: A\nBO_ 500 FD_MSG: 16 A\n'
+           ' SG_ Far_le : 96|16@1- (0.1,0) [-3276.8|3276.7] "A" A\n'
+           ' SG_ Far_be : 119|12@0+ (1,0) [0|4095] "" A\n')
+    db = cantools.database.load_string(dbc, database_format="dbc", strict=False)
+    m = db.get_message_by_name("FD_MSG")
+    rng = np.random.default_rng(3)
+    data = rng.integers(0, 256, (50, 16), dtype=np.uint8)
+    dec = decode_frames(compile_database(db), np.arange(50.0), np.full(50, 500, np.uint32), data,
+                        dlc=np.full(50, 16, np.uint8))
+    for i in range(50):
+        ref = m.decode(bytes(data[i]), decode_choices=False)
+        assert dec.series["Far_le"][1][i] == pytest.approx(ref["Far_le"])
+        assert dec.series["Far_be"][1][i] == ref["Far_be"]
