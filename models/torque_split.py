@@ -143,7 +143,8 @@ def max_total_force_at_power_n(limit_w, q2_front, q1_front, q0_front, q2_rear, q
     affine in F, F_f = u F + w, with kinks only where the clipped optimum meets a bound
     (F* = 0, F* = F - cap_r, F* = cap_f, F* = F) or a bound switches (F = cap_f, F = cap_r).
     On each piece P_opt is the quadratic
-    A F^2 + B F + C, so the crossing is found in closed form: no iteration."""
+    A F^2 + B F + C, so the crossing is found in closed form: no iteration. The unclipped piece
+    is tried first (the usual case), then the kinks bracket the piece that holds the crossing."""
     fmax = max(cap_front_n, 0.0) + max(cap_rear_n, 0.0)
     cf = max(cap_front_n, 0.0)
     cr = max(cap_rear_n, 0.0)
@@ -162,6 +163,20 @@ def max_total_force_at_power_n(limit_w, q2_front, q1_front, q0_front, q2_rear, q
     if s > 0.0:
         alpha = q2_rear / s
         beta = (q1_rear - q1_front) / (2.0 * s)
+        # fast path: the crossing on the unclipped piece F_f = alpha F + beta, if it lies there
+        ua = 1.0 - alpha
+        big_a = q2_front * alpha * alpha + q2_rear * ua * ua
+        big_b = (2.0 * q2_front * alpha * beta + q1_front * alpha - 2.0 * q2_rear * ua * beta
+                 + q1_rear * ua)
+        big_c = s * beta * beta + (q1_front - q1_rear) * beta + p0
+        rhs = limit_w - big_c
+        if rhs > 0.0:
+            den = big_b + math.sqrt(max(big_b * big_b + 4.0 * big_a * rhs, 0.0))
+            if den > 0.0:
+                f = 2.0 * rhs / den
+                ff = alpha * f + beta
+                if 0.0 <= f <= fmax and max(0.0, f - cr) <= ff <= min(cf, f):
+                    return f
         if alpha > 0.0:
             k1 = -beta / alpha  # F* = 0
             k2 = (cf - beta) / alpha  # F* = cap_f
