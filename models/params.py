@@ -156,6 +156,7 @@ class Vehicle:
     accumulator: Optional[Accumulator] = None
     power_limit: PowerLimit = field(default_factory=PowerLimit)
     regen_enabled: bool = False
+    provenance: Optional[dict[str, Any]] = None  # calibrated sets: test day, data hashes, fits
 
     def validate(self) -> "Vehicle":
         """Raise VehicleConfigError naming the first impossible field; return self."""
@@ -310,21 +311,28 @@ def vehicle_to_dict(vehicle: Vehicle) -> dict:
     return OmegaConf.to_container(OmegaConf.structured(vehicle), resolve=True, enum_to_str=True)
 
 
-def replace_path(vehicle: Vehicle, dotted: str, value: Any) -> Vehicle:
-    """Copy of ``vehicle`` with one dotted field (``rear.motor.kt_nm_per_a``) replaced, re-validated."""
+def replace_paths(vehicle: Vehicle, changes: dict[str, Any]) -> Vehicle:
+    """Copy of ``vehicle`` with dotted fields (``rear.motor.kt_nm_per_a``) replaced together,
+    validated once (so coupled fields such as ``accumulator.ocv_soc`` / ``ocv_v`` can change)."""
     d = vehicle_to_dict(vehicle)
-    node = d
-    keys = dotted.split(".")
-    for k in keys[:-1]:
-        if not isinstance(node, dict) or k not in node or node[k] is None:
+    for dotted, value in changes.items():
+        node = d
+        keys = dotted.split(".")
+        for k in keys[:-1]:
+            if not isinstance(node, dict) or k not in node or node[k] is None:
+                raise VehicleConfigError(f"vehicle.{dotted}: no such parameter")
+            node = node[k]
+        if keys[-1] not in node:
             raise VehicleConfigError(f"vehicle.{dotted}: no such parameter")
-        node = node[k]
-    if keys[-1] not in node:
-        raise VehicleConfigError(f"vehicle.{dotted}: no such parameter")
-    node[keys[-1]] = value
+        node[keys[-1]] = value
     return vehicle_from_config(d)
+
+
+def replace_path(vehicle: Vehicle, dotted: str, value: Any) -> Vehicle:
+    """Copy of ``vehicle`` with one dotted field replaced, re-validated."""
+    return replace_paths(vehicle, {dotted: value})
 
 
 __all__ = ["Vehicle", "Axle", "Motor", "Accumulator", "PowerLimit", "PowerLimitMode",
            "SplitStrategy", "VehicleConfigError", "vehicle_from_config", "vehicle_to_dict",
-           "replace_path", "G_MPS2"]
+           "replace_path", "replace_paths", "G_MPS2"]

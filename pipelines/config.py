@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Sequence
 
 from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig
 
 from models.params import Vehicle, vehicle_from_config
@@ -14,7 +15,10 @@ CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 
 def compose_config(config_name: str = "sim", overrides: Sequence[str] = ()) -> DictConfig:
-    """Compose ``conf/<config_name>.yaml`` with Hydra overrides, outside a Hydra app."""
+    """Compose ``conf/<config_name>.yaml`` with Hydra overrides (inside or outside a Hydra app:
+    an app's own search path is the same ``conf/``)."""
+    if GlobalHydra.instance().is_initialized():
+        return compose(config_name=config_name, overrides=list(overrides))
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose(config_name=config_name, overrides=list(overrides))
 

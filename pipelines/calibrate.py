@@ -1,0 +1,161 @@
+"""`lapcal-calibrate testday=<name> [calibration.<fit>.<arg>=...]`: fit the powertrain from a test
+day's processed runs and write the calibrated vehicle.
+
+Outputs: ``<out_root>/<testday>/calibration.json`` (every fit: value, CI, residual RMS, samples,
+status and reason; comparisons; overrides), ``<out_root>/<testday>/fits/<parameter>.png``
+(diagnostics) and ``conf/vehicle/calibrated/<testday>.yaml`` (the design vehicle with the fitted
+fields replaced, loadable as ``lapcal-sim vehicle=calibrated/<testday>``).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Any
+
+import hydra
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
+from omegaconf import DictConfig, OmegaConf  # noqa: E402
+
+from calibration.calibrate import AxleInputs, CalibrationInputs, calibrate  # noqa: E402
+from calibration.results import FitResult  # noqa: E402
+from calibration.runs import DynoRun, TrackVehicle  # noqa: E402
+from models.params import Vehicle, replace_paths, vehicle_to_dict  # noqa: E402
+from pipelines.config import CONF_DIR, load_vehicle  # noqa: E402
+from pipelines.ingest.store import load_run, read_metadata  # noqa: E402
+
+log = logging.getLogger("lapcal.calibrate")
+
+
+def processed_runs(processed_root: Path, testday: str) -> list[tuple[str, dict]]:
+    """(run name, metadata) of every processed run of a test day, sorted."""
+    folder = processed_root / testday
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{folder}: no processed runs (run the ingest stage first)")
+    return [(p.stem, read_metadata(p)) for p in sorted(folder.glob("*.parquet"))]
+
+
+def calibration_inputs(processed_root: Path, testday: str, design: Vehicle) -> tuple[CalibrationInputs, dict]:
+    """The fits' inputs from processed runs and the design vehicle's constants."""
+    runs = processed_runs(processed_root, testday)
+    axles: dict[str, list[DynoRun]] = {"front": [], "rear": []}
+    track = []
+    hashes: dict[str, str] = {}
+    rho = design.air_density_kgpm3
+    for name, meta in runs:
+        df, meta = load_run(processed_root, testday, name)
+        hashes[name] = meta.get("content_sha256", "")
+        rho = float((meta.get("testday_attributes") or {}).get("air_density_kgpm3") or rho)
+        if meta.get("kind") == "dyno" and meta.get("motor") in axles:
+            axles[meta["motor"]].append(DynoRun.from_meta(df, {**meta, "name": name}))
+        elif meta.get("kind") == "track":
+            track.append(df)
+    axle_inputs = {}
+    for axle, dyno in axles.items():
+        a = getattr(design, axle)
+        if not (a.driven and a.motor is not None):
+            continue
+        axle_inputs[axle] = AxleInputs(dyno_runs=tuple(dyno), gear_ratio=a.gear_ratio,
+                                       kt_design_nm_per_a=a.motor.kt_nm_per_a,
+                                       corners=("fl", "fr") if axle == "front" else ("rl", "rr"))
+    tv = TrackVehicle(mass_kg=design.mass_kg, wheel_radius_m=design.tire_radius_m,
+                      gear_ratio={ax: getattr(design, ax).gear_ratio for ax in axle_inputs},
+                      cd_a_m2=design.c_d * design.frontal_area_m2, rho_kgpm3=rho,
+                      crr=design.rolling_resistance, cl_a_m2=design.c_df * design.frontal_area_m2,
+                      driven_axles=tuple(axle_inputs))
+    acc = design.accumulator
+    inputs = CalibrationInputs(axles=axle_inputs, track_runs=tuple(track), track_vehicle=tv,
+                               cells_series=acc.cells_series if acc else None,
+                               cells_parallel=acc.cells_parallel if acc else None,
+                               pack_capacity_ah=acc.capacity_ah if acc else None)
+    return inputs, hashes
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        return float(x) if np.isfinite(x) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (str, int, bool)) or x is None:
+        return x
+    return str(x)
+
+
+def run_calibration(testday: str, design_name: str | None, processed_root: Path, out_root: Path,
+                    conf_dir: Path, options: dict | None = None) -> dict:
+    """Library entry of the stage: fits -> calibration.json, diagnostics, calibrated vehicle."""
+    runs = processed_runs(processed_root, testday)
+    if design_name is None:
+        attrs = (runs[0][1].get("testday_attributes") or {}) if runs else {}
+        design_name = attrs.get("vehicle") or "wr217e"
+    design = load_vehicle(design_name)
+    inputs, hashes = calibration_inputs(processed_root, testday, design)
+    report = calibrate(inputs, options or {})
+    out = out_root / testday
+    (out / "fits").mkdir(parents=True, exist_ok=True)
+    for key, fit in report.fits.items():
+        if isinstance(fit, FitResult) and fit.n_samples:
+            try:
+                ax = fit.plot()
+                ax.figure.savefig(out / "fits" / f"{key}.png", dpi=100)
+                plt.close(ax.figure)
+            except Exception as exc:  # a diagnostic plot must never lose the fit itself
+                log.warning("no diagnostic plot for %s: %s", key, exc)
+    overrides = dict(report.update.overrides)
+    calibrated = replace_paths(design, {**overrides,
+                                        "name": f"{design.name}_calibrated_{testday}"})
+    provenance = {"test_day": testday, "design_vehicle": design.name, "data_sha256": hashes,
+                  "fits": _jsonable(report.update.provenance)}
+    doc = vehicle_to_dict(calibrated)
+    doc["provenance"] = provenance
+    conf_dir.mkdir(parents=True, exist_ok=True)
+    with open(conf_dir / f"{testday}.yaml", "w", encoding="utf-8") as fh:
+        fh.write(f"# Calibrated from test day {testday!r} by lapcal-calibrate; regenerate, do not "
+                 "edit.\n")
+        yaml.safe_dump(_jsonable(doc), fh, sort_keys=False)
+    summary = {
+        "test_day": testday, "design_vehicle": design.name,
+        "overrides": _jsonable(overrides),
+        "fits": _jsonable(report.update.provenance),
+        "comparisons": {k: _jsonable(getattr(v, "__dict__", str(v)))
+                        for k, v in report.comparisons.items()},
+        "data_sha256": hashes,
+    }
+    (out / "calibration.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="calibrate", version_base="1.3")
+def _app(cfg: DictConfig) -> None:
+    try:
+        summary = run_calibration(cfg.testday, cfg.vehicle, Path(cfg.processed_root),
+                                  Path(cfg.out_root), Path(cfg.calibrated_conf_dir),
+                                  OmegaConf.to_container(cfg.calibration, resolve=True))
+    except (FileNotFoundError, ValueError, KeyError) as exc:
+        print(f"lapcal-calibrate: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    for key, rec in summary["fits"].items():
+        print(f"{key:45s} {rec.get('status', ''):17s} {rec.get('value')}")
+
+
+def main() -> None:
+    _app()
+
+
+if __name__ == "__main__":
+    main()

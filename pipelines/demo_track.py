@@ -1,0 +1,64 @@
+"""Simulated car logs for the demo test day: the WR-217e as the guide's validation found it,
+driven by the lap simulator on a bundled track, written as canonical channels for `lapcal-demo`.
+
+    python -m pipelines.demo_track --out outputs/demo/track_channels.parquet
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from models.log_channels import lap_channels
+from models.params import Vehicle, replace_paths
+from models.solvers.lap import run_laps
+from models.track import load_track
+from pipelines.config import load_vehicle
+from pipelines.demo_testday import FRONT, REAR, MotorTruth, PackTruth
+
+
+def truth_vehicle(design: str = "wr217e", software_limit_w: float | None = 40_000.0) -> Vehicle:
+    """The design vehicle with the demo generator's truth put in (same field names)."""
+    changes: dict = {"name": f"{design}_demo_truth", "regen_enabled": False}
+    m: MotorTruth
+    for axle, m in (("front", FRONT), ("rear", REAR)):
+        changes.update({
+            f"{axle}.transmission_efficiency": m.transmission_efficiency,
+            f"{axle}.motor.kt_nm_per_a": m.kt_nm_per_a,
+            f"{axle}.motor.phase_current_limit_a": m.phase_current_limit_a,
+            # the generator's copper loss is 3 I^2 R_phase; the simulator's is I^2 R (lumped)
+            f"{axle}.motor.phase_resistance_ohm": 3.0 * m.phase_resistance_ohm,
+            f"{axle}.motor.no_load_current_a": m.no_load_current_a,
+            f"{axle}.motor.inverter_efficiency": m.inverter_efficiency})
+    pack = PackTruth()
+    changes.update({"accumulator.cell_resistance_ohm": pack.cell_resistance_ohm,
+                    "accumulator.cell_capacity_ah": pack.cell_capacity_ah,
+                    "accumulator.ocv_soc": list(pack.ocv_soc),
+                    "accumulator.ocv_v": list(pack.ocv_cell_v),
+                    "accumulator.initial_soc": 0.95})
+    if software_limit_w is not None:
+        changes["power_limit.software_limit_w"] = software_limit_w
+    return replace_paths(load_vehicle(design), changes)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("outputs/demo/track_channels.parquet"))
+    ap.add_argument("--track", default="fsae_autocross")
+    ap.add_argument("--software-limit-kw", type=float, default=40.0)
+    a = ap.parse_args(argv)
+    vehicle = truth_vehicle(software_limit_w=a.software_limit_kw * 1e3)
+    track = load_track(a.track)
+    res = run_laps(vehicle, track, standing_start=False)
+    df = lap_channels(res, vehicle, track, commanded_torque_nm={
+        "front": FRONT.design_kt_nm_per_a * FRONT.design_phase_current_limit_a,
+        "rear": REAR.design_kt_nm_per_a * REAR.design_phase_current_limit_a})
+    df = df.drop(columns=["lap", "soc", "pack_voltage_v"])  # the generator recomputes them
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    df.to_parquet(a.out, index=False)
+    print(f"wrote {len(df)} rows, lap {res.time_s:.2f} s on {track.name} -> {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
