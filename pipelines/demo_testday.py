@@ -450,22 +450,23 @@ class TrackSensors:
 
 @dataclass
 class LapVariation:
-    """Default lap-to-lap driver variation: a per-lap pace factor and a smooth variation along
-    the lap, applied as a time warp (dt scaled by ``factor``; speeds / factor, accelerations
-    / factor^2; currents and torques unchanged). A physically consistent alternative is to
-    run the lap simulator once per lap with perturbed driver parameters and pass the
+    """Default lap-to-lap driver variation: a per-lap pace loss and a smooth variation along
+    the lap, applied as a time warp (dt scaled by ``factor`` >= 1; speeds / factor,
+    accelerations / factor^2; currents and torques unchanged). The factor never drops below
+    1: a driver does not beat the simulator's limit lap. A physically consistent alternative
+    is to run the lap simulator once per lap with perturbed driver parameters and pass the
     multi-lap trace (with a ``lap`` column) to :func:`render_track_session`."""
 
-    pace_sd: float = 0.008
-    local_sd: float = 0.012
+    pace_sd: float = 0.01
+    local_sd: float = 0.015
     n_modes: int = 4
 
     def __call__(self, lap_index: int, lap: pd.DataFrame, rng: np.random.Generator) -> np.ndarray:
         u = lap["lap_distance_m"].to_numpy() / max(float(lap["lap_distance_m"].iloc[-1]), 1e-9)
-        f = np.full(len(u), 1.0 + rng.normal(0.0, self.pace_sd))
+        f = np.full(len(u), 1.0 + abs(rng.normal(0.0, self.pace_sd)))
         for k in range(1, self.n_modes + 1):
             f += rng.normal(0.0, self.local_sd / np.sqrt(self.n_modes)) * np.sin(2 * np.pi * k * u + rng.uniform(0, 2 * np.pi))
-        return np.clip(f, 0.9, 1.2)
+        return np.clip(f, 1.0, 1.2)
 
 
 def _uniform(df: pd.DataFrame, rate_hz: float) -> pd.DataFrame:

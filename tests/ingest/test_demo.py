@@ -116,7 +116,8 @@ def test_track_session_laps_and_pack(built):
     timed = [lp["lap_time_s"] for lp in laps[1:-1]]
     truth = yaml.safe_load((raw / "truth.yaml").read_text())["track"]["lap_times_s"]
     np.testing.assert_allclose(timed, truth, atol=0.03)  # 50 Hz beacon
-    assert np.std(timed) > 0  # lap-to-lap variation
+    assert np.std(timed) > 0  # lap-to-lap variation ...
+    assert min(timed) >= lap["time_s"].iloc[-1] - 0.03  # ... but never faster than the limit lap given
     # canonical units came through: km/h -> m/s, G -> m/s^2
     assert df["speed_mps"].max() == pytest.approx(lap["speed_mps"].max(), rel=0.05)
     assert np.nanmax(df["accel_lat_mps2"]) == pytest.approx(lap["accel_lat_mps2"].max(), rel=0.15)
