@@ -30,6 +30,9 @@ def gear_sweep(vehicle: Vehicle, axle: str, ratios: Sequence[float], mus: Sequen
     ax = getattr(vehicle, axle)
     if not ax.driven:
         raise ValueError(f"vehicle {vehicle.name!r}: the {axle} axle is not driven")
+    if ax.motor is None:
+        raise ValueError(f"vehicle {vehicle.name!r}: the {axle} axle has no motor model (ideal "
+                         "traction-limit drive), so its gear ratio has no effect")
     path = f"{axle}.gear_ratio"
     df = grid_sweep(vehicle, {"mu_long": mus, path: ratios}, event, cache=cache,
                     progress=progress, desc=f"{axle} gear sweep")

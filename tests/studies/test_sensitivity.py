@@ -41,3 +41,14 @@ def test_default_config_has_the_guides_19_variables_and_runs(wr217e, accel):
     by = table.set_index("variable")
     assert by.loc["mu_long", "delta_ms"] < 0 and by.loc["CG_z", "delta_ms"] < 0
     assert by.loc["mu_long", "sign_agrees"]
+
+
+def test_energy_metric_is_reported_in_wh(wr217e, accel):
+    """A lower software power limit saves terminal energy in the run: positive Wh per kW."""
+    var = Variable("P_sw", "power_limit.software_limit_w", -10.0, "kW", 1e3)
+    wr = with_params(wr217e, {"power_limit.software_limit_w": 80e3})
+    row = sensitivity_table(wr, [var], accel, metric="energy_terminal_wh").iloc[0]
+    e0 = accel(wr)["energy_terminal_wh"]
+    e1 = accel(with_params(wr, {"power_limit.software_limit_w": 70e3}))["energy_terminal_wh"]
+    assert row["delta_Wh"] == pytest.approx(e1 - e0, rel=1e-12) and row["delta_Wh"] < 0
+    assert row["sensitivity_units"] == "Wh/kW" and row["sensitivity"] > 0

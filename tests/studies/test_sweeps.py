@@ -51,9 +51,11 @@ def test_front_ratio_curve_is_flat_over_a_wide_range(wr217e, accel):
     assert opt["flat_to"] - opt["flat_from"] >= 2.0
 
 
-def test_gear_sweep_rejects_undriven_axle(wr217e, accel):
+def test_gear_sweep_rejects_undriven_and_ideal_axles(wr217e, tl, accel):
     with pytest.raises(ValueError, match="not driven"):
         gear_sweep(rwd_variant(wr217e), "front", [5.0], [1.4], accel)
+    with pytest.raises(ValueError, match="no motor model"):
+        gear_sweep(tl, "rear", [5.0], [1.4], accel)
 
 
 @pytest.mark.parametrize("name", ["tl", "wr217e"])
