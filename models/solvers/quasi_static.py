@@ -19,6 +19,7 @@ from models.aero import drag_n
 from models.drive import (FX, FZ, GRIP, grip_capacity, motor_caps, motor_states, power_scale,
                           tractive_forces, voltage_binds)
 from models.kernel import PL_ELEC
+from models.torque_split import optimal_axle_scales
 
 
 @njit(cache=True, inline="always")
@@ -37,7 +38,23 @@ def electrical_limit_w(p, ocv, elec):
 def accel_of(p, model, v, a, ay, limit_elec, kappa, w):
     """F(a) / m [m/s^2] with the load transfer of a; returns (F(a) / m, power scale k)."""
     tractive_forces(p, model, v, a, ay, w)
-    k = power_scale(p, v, kappa, limit_elec, w)
+    if p.split_opt and limit_elec < math.inf:
+        # guide, "Optimal Split": at the electrical limit share the force front/rear to minimise
+        # joule losses (models/torque_split.py); k is the equivalent common scale for the flag
+        kf, kr = optimal_axle_scales(p, v, kappa, limit_elec, w[FX, 0], w[FX, 1], w[FX, 2],
+                                     w[FX, 3])
+        ff = w[FX, 0] + w[FX, 1]
+        fr = w[FX, 2] + w[FX, 3]
+        k = (kf * ff + kr * fr) / (ff + fr) if ff + fr > 0.0 else 1.0
+        if 0.0 < k < 1.0:
+            for i in range(4):
+                w[FX, i] *= (kf if i < 2 else kr) / k
+        elif k <= 0.0:
+            for i in range(4):
+                w[FX, i] = 0.0
+            k = 1.0
+    else:
+        k = power_scale(p, v, kappa, limit_elec, w)
     total = 0.0
     fz_total = 0.0
     for i in range(4):

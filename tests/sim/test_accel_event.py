@@ -117,3 +117,17 @@ def test_nonconvergence_is_reported_not_looped(tl80):
     res = run_accel(tl80, max_iter=1, tol_mps2=1e-15)
     assert res.nonconverged_steps > 0
     assert res["lt_iterations"].max() <= 1
+
+
+def test_optimal_split_saves_joule_losses_at_the_limit(wr217e):
+    opt = replace_path(wr217e, "power_limit.split", "optimal")
+    a = run_accel(wr217e)
+    b = run_accel(opt)
+    on = b["power_limited"] > 0.5
+    assert on.any()
+    np.testing.assert_allclose(b["p_terminal_w"][on], 80e3, rtol=1e-6)
+    assert b.finish_time_s <= a.finish_time_s + 1e-9  # more of the 80 kW reaches the road
+    front = (b["fx_n_fl"] + b["fx_n_fr"]) / (b["fx_n_fl"] + b["fx_n_fr"] + b["fx_n_rl"] + b["fx_n_rr"])
+    front_prop = (a["fx_n_fl"] + a["fx_n_fr"]) / (a["fx_n_fl"] + a["fx_n_fr"] + a["fx_n_rl"] + a["fx_n_rr"])
+    on_a = a["power_limited"] > 0.5
+    assert front[on].min() < front_prop[on_a].min()  # shifted toward the efficient rear motors
