@@ -28,9 +28,13 @@ _MODELS_DIR = Path(__file__).resolve().parent.parent
 
 @lru_cache(maxsize=1)
 def physics_version() -> str:
-    """Short hash of the simulator's source (models/*.py, models/solvers/*.py)."""
+    """Short hash of the simulator's source (models/*.py, models/solvers/*.py and the event
+    functions in models/studies/events.py). Data files an event reads (tracks) are not in it:
+    name them in the event settings, and clear the cache when such a file changes."""
     h = hashlib.sha256()
-    for f in sorted(list(_MODELS_DIR.glob("*.py")) + list((_MODELS_DIR / "solvers").glob("*.py"))):
+    files = (list(_MODELS_DIR.glob("*.py")) + list((_MODELS_DIR / "solvers").glob("*.py"))
+             + [_MODELS_DIR / "studies" / "events.py"])
+    for f in sorted(files):
         h.update(f.name.encode())
         h.update(f.read_bytes())
     return h.hexdigest()[:16]

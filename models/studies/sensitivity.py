@@ -60,7 +60,9 @@ def sensitivity_table(vehicle: Vehicle, variables: Sequence[Variable], event: Ev
             row[f"curvature_{unit}"] = d_plus + d_minus
         if var.guide_delta_ms is not None:
             row["guide_delta_ms"] = var.guide_delta_ms
-            row["sign_agrees"] = bool((d_plus > 0) == (var.guide_delta_ms > 0)) if d_plus else False
+            # no change at all agrees with neither sign: None
+            row["sign_agrees"] = (bool((d_plus > 0) == (var.guide_delta_ms > 0)) if d_plus
+                                  else None)
         rows.append(row)
     df = pd.DataFrame(rows)
     df.attrs["nominal_" + metric] = base
