@@ -59,7 +59,15 @@ def _event_kw(cfg: DictConfig) -> dict:
 def _sensitivity(cfg, vehicle, event, cache, out, plots):
     from models.studies.sensitivity import metric_display, sensitivity_table
     s = cfg.study
-    table = sensitivity_table(vehicle, variables_from_config(s.variables), event,
+    variables = variables_from_config(s.variables)
+    if s.get("only"):
+        names = [str(n) for n in s.only]
+        unknown = sorted(set(names) - {v.name for v in variables})
+        if unknown:
+            raise ValueError(f"study.only: unknown variable(s) {unknown}; expected names from "
+                             f"{[v.name for v in variables]}")
+        variables = [v for v in variables if v.name in names]
+    table = sensitivity_table(vehicle, variables, event,
                               metric=s.metric, symmetric=s.symmetric, cache=cache,
                               progress=cfg.progress)
     write_table(table, out, "sensitivity")

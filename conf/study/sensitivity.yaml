@@ -10,6 +10,7 @@
 name: sensitivity
 metric: time_s            # any metric of the event (energy_terminal_wh, ...)
 symmetric: false          # true: also -delta (central difference + curvature column)
+only: null                # e.g. [m, mu_long, N_rear]: a subset of the variables below, by name
 variables:
   - {name: m, path: mass_kg, delta: -20, unit: kg, scale: 1.0, guide_delta_ms: -45.4}
   - {name: mu_long, path: mu_long, delta: 0.1, unit: "-", scale: 1.0, guide_delta_ms: -18.7}

@@ -83,6 +83,16 @@ def test_run_study_writes_tables_figures_and_its_config(tmp_path):
     assert pd.read_csv(tmp_path / "again" / "sensitivity.csv").equals(table)
 
 
+def test_sensitivity_subset_and_unknown_name(tmp_path):
+    cfg = compose_config("study", ["study=sensitivity", "study.only=[m,N_rear]", "cache_dir=null",
+                                   "plots=false", "progress=false"])
+    run_study(cfg, tmp_path)
+    assert list(pd.read_csv(tmp_path / "sensitivity.csv")["variable"]) == ["m", "N_rear"]
+    bad = compose_config("study", ["study=sensitivity", "study.only=[mass]", "cache_dir=null"])
+    with pytest.raises(ValueError, match="mass"):
+        run_study(bad, tmp_path / "bad")
+
+
 def test_architecture_study_loads_the_named_cars(tmp_path):
     cfg = compose_config("study", ["study=architecture", "cache_dir=null", "plots=false"])
     summary = run_study(cfg, tmp_path)
