@@ -1,0 +1,311 @@
+"""Measured laps vs the lap simulator (guide, "Processing track data" and "Statistical analysis").
+
+1. Flying laps (out and in laps excluded) are put on one distance grid: each lap's distance is
+   ``s = ∫v dt`` from its start line crossing, scaled so every lap has the mean lap length
+   (driven lines differ by a few metres; the scaling lines up corners), then speed and curvature
+   ``κ = ω/v`` are interpolated at ``s_i = i·L/n``.
+2. Band: pointwise mean lap speed ± ``k_sigma`` sample standard deviations over the laps
+   (``k_sigma = 2`` by default: ~95 % of laps at a point if the lap-to-lap spread were normal).
+3. Track: ``models.track.from_speed_yaw`` of the mean lap (mean speed, mean curvature × mean
+   speed, time ``∫ds/v``), closed, so the gyro bias is estimated and the loop closed.
+4. The lap solver's flying lap (``standing_start=False``) of the vehicle on that track is scored
+   against the band: share of distance with ``lower <= v_sim <= upper`` and RMS of
+   ``v_sim - v_mean``. A small parameter set (grip scale on ``mu_long``/``mu_lat``, ``c_d``) is
+   tuned to the mean lap by bounded least squares (``scipy.optimize.least_squares``, finite
+   differences) with a hard budget of lap solves.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from models.params import Vehicle
+from models.solvers.lap import LapSettings, run_laps
+from models.track import Track, from_speed_yaw
+
+
+class LapBandError(ValueError):
+    """The logs do not hold enough flying laps (or usable channels) for a band."""
+
+
+@dataclass(frozen=True)
+class LapSet:
+    """Flying laps on one distance grid (rows = laps)."""
+
+    distance_m: np.ndarray          # grid s_i = i * lap_length_m / n, i = 0..n-1
+    lap_length_m: float             # mean integrated lap length
+    speed_mps: np.ndarray           # (n_laps, n)
+    curvature_1pm: np.ndarray       # (n_laps, n), yaw rate / speed
+    laps: list[int]                 # lap numbers
+    lap_times_s: list[float]
+    lap_lengths_m: list[float]      # each lap's own integrated length, before scaling
+
+
+@dataclass(frozen=True)
+class SpeedBand:
+    """Pointwise statistics of the lap speed [m/s] on the grid."""
+
+    distance_m: np.ndarray
+    mean_mps: np.ndarray
+    std_mps: np.ndarray
+    lower_mps: np.ndarray
+    upper_mps: np.ndarray
+    k_sigma: float
+    n_laps: int
+
+    @property
+    def definition(self) -> str:
+        return (f"pointwise mean ± {self.k_sigma:g}σ (sample standard deviation over "
+                f"{self.n_laps} flying laps)")
+
+
+def flying_laps(laps_meta: list[dict]) -> list[dict]:
+    """The laps that are neither out nor in laps (and have a positive duration)."""
+    return [lp for lp in laps_meta
+            if not lp.get("is_out_lap") and not lp.get("is_in_lap")
+            and lp.get("t_end_s") is not None and lp.get("t_start_s") is not None
+            and float(lp["t_end_s"]) > float(lp["t_start_s"])]
+
+
+def laps_on_grid(df, laps_meta: list[dict], ds_m: float = 0.5, min_laps: int = 2) -> LapSet:
+    """Cut a track run (canonical channels ``time_s``, ``speed_mps``, ``yaw_rate_radps``) into its
+    flying laps and put them on a common grid (see module docstring). NaN samples are dropped
+    within a lap (never filled in the data; the integral bridges them)."""
+    for ch in ("time_s", "speed_mps", "yaw_rate_radps"):
+        if ch not in df.columns:
+            raise LapBandError(f"track run has no channel {ch!r}")
+    t_all = df["time_s"].to_numpy(float)
+    v_all = df["speed_mps"].to_numpy(float)
+    w_all = df["yaw_rate_radps"].to_numpy(float)
+    cuts = []
+    for lp in flying_laps(laps_meta):
+        sel = (t_all >= float(lp["t_start_s"])) & (t_all <= float(lp["t_end_s"]))
+        sel &= np.isfinite(v_all) & np.isfinite(w_all)
+        if sel.sum() < 20:
+            continue
+        t, v, w = t_all[sel], np.maximum(v_all[sel], 0.0), w_all[sel]
+        s = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))))
+        if s[-1] <= 0:
+            continue
+        cuts.append((int(lp.get("lap", len(cuts))), float(lp.get("lap_time_s", t[-1] - t[0])),
+                     s, v, w))
+    if len(cuts) < min_laps:
+        raise LapBandError(f"{len(cuts)} usable flying lap(s) (out and in laps excluded); a band "
+                           f"needs at least {min_laps}")
+    lengths = np.array([c[2][-1] for c in cuts])
+    length = float(lengths.mean())
+    n = max(int(round(length / ds_m)), 8)
+    grid = np.arange(n) * (length / n)
+    speed = np.empty((len(cuts), n))
+    kappa = np.empty((len(cuts), n))
+    for j, (_, _, s, v, w) in enumerate(cuts):
+        s_norm = s * (length / s[-1])
+        keep = np.concatenate(([True], np.diff(s_norm) > 0))  # standing samples add no distance
+        s_norm, v, w = s_norm[keep], v[keep], w[keep]
+        speed[j] = np.interp(grid, s_norm, v)
+        v_safe = np.maximum(v, 3.0)  # κ = ω/v is noise at walking pace (as models.track masks it)
+        kappa[j] = np.interp(grid, s_norm, w / v_safe)
+    return LapSet(distance_m=grid, lap_length_m=length, speed_mps=speed, curvature_1pm=kappa,
+                  laps=[c[0] for c in cuts], lap_times_s=[c[1] for c in cuts],
+                  lap_lengths_m=[float(x) for x in lengths])
+
+
+def speed_band(lapset: LapSet, k_sigma: float = 2.0) -> SpeedBand:
+    """Pointwise mean ± k_sigma · sample std (ddof=1) of the lap speeds."""
+    v = lapset.speed_mps
+    mean = v.mean(axis=0)
+    std = v.std(axis=0, ddof=1) if v.shape[0] > 1 else np.zeros_like(mean)
+    return SpeedBand(distance_m=lapset.distance_m, mean_mps=mean, std_mps=std,
+                     lower_mps=mean - k_sigma * std, upper_mps=mean + k_sigma * std,
+                     k_sigma=float(k_sigma), n_laps=int(v.shape[0]))
+
+
+def band_score(band: SpeedBand, sim_speed_mps: np.ndarray) -> dict:
+    """Share of distance [0..1] where the sim is inside the band, and RMS speed error [m/s]
+    against the mean lap (grid uniform, so shares of points are shares of distance)."""
+    v = np.asarray(sim_speed_mps, float)
+    if v.shape != band.mean_mps.shape:
+        raise ValueError(f"sim speed has shape {v.shape}, the band {band.mean_mps.shape}")
+    inside = (v >= band.lower_mps) & (v <= band.upper_mps)
+    err = v - band.mean_mps
+    return {"inside_share": float(inside.mean()), "rms_error_mps": float(np.sqrt(np.mean(err ** 2))),
+            "mean_error_mps": float(err.mean()), "max_abs_error_mps": float(np.abs(err).max())}
+
+
+def track_from_laps(lapset: LapSet, ds_m: float = 0.5, name: str = "logged_mean_lap") -> Track:
+    """Closed track from the mean lap: ``from_speed_yaw`` of mean speed and mean curvature."""
+    v = lapset.speed_mps.mean(axis=0)
+    k = lapset.curvature_1pm.mean(axis=0)
+    step = lapset.lap_length_m / v.size
+    # one lap line to line: append the start values at s = L so the integral covers the last cell
+    v_c = np.append(v, v[0])
+    k_c = np.append(k, k[0])
+    v_mid = np.maximum(0.5 * (v_c[1:] + v_c[:-1]), 0.1)
+    t = np.concatenate(([0.0], np.cumsum(step / v_mid)))
+    return from_speed_yaw(t, v_c, k_c * v_c, closed=True, ds_m=ds_m, name=name,
+                          source=f"mean of {lapset.speed_mps.shape[0]} flying laps")
+
+
+def sim_speed_on_grid(vehicle: Vehicle, track: Track, distance_m: np.ndarray,
+                      lap_length_m: float, settings: LapSettings | None = None) -> np.ndarray:
+    """Flying-lap speed of the lap solver, interpolated (periodically) onto the band grid."""
+    res = run_laps(vehicle, track, n_laps=1, standing_start=False, settings=settings)
+    d = res["distance_m"]
+    s = np.asarray(distance_m, float) * (track.length_m / lap_length_m)
+    return np.interp(s, d, res["speed_mps"], period=track.length_m)
+
+
+@dataclass(frozen=True)
+class TuneParameter:
+    """One tuned quantity: a scale x on the listed vehicle fields (value = x · design value)."""
+
+    name: str
+    paths: tuple[str, ...]
+    lower: float
+    upper: float
+
+
+GRIP_SCALE = TuneParameter("grip_scale", ("mu_long", "mu_lat"), 0.5, 1.5)
+DRAG_SCALE = TuneParameter("c_d_scale", ("c_d",), 0.3, 3.0)
+DEFAULT_TUNING = (GRIP_SCALE, DRAG_SCALE)
+
+
+def _get(obj, dotted: str) -> float:
+    for key in dotted.split("."):
+        obj = getattr(obj, key)
+    return float(obj)
+
+
+def _set(obj, dotted: str, value: float):
+    head, _, rest = dotted.partition(".")
+    if not rest:
+        return dataclasses.replace(obj, **{head: value})
+    return dataclasses.replace(obj, **{head: _set(getattr(obj, head), rest, value)})
+
+
+def apply_scales(vehicle: Vehicle, params, scales) -> Vehicle:
+    """The vehicle with each parameter's fields multiplied by its scale (dataclasses.replace,
+    then validate: ~1000x faster than a round trip through the config schema)."""
+    out = vehicle
+    for p, x in zip(params, scales):
+        for path in p.paths:
+            out = _set(out, path, _get(vehicle, path) * float(x))
+    return out.validate()
+
+
+@dataclass
+class TuneResult:
+    params: list[str]
+    scales: dict[str, float]
+    values: dict[str, float]          # tuned vehicle fields (e.g. mu_long, mu_lat, c_d)
+    initial_values: dict[str, float]
+    vehicle: Vehicle
+    sim_before_mps: np.ndarray
+    sim_after_mps: np.ndarray
+    score_before: dict
+    score_after: dict
+    lap_solves: int
+    status: str                       # scipy's message
+    scale_std_error: dict[str, float | None] = field(default_factory=dict)
+
+
+def tune_to_mean(vehicle: Vehicle, track: Track, band: SpeedBand, lap_length_m: float,
+                 params=DEFAULT_TUNING, max_lap_solves: int = 60,
+                 settings: LapSettings | None = None) -> TuneResult:
+    """Least-squares fit of the parameter scales so the sim's speed matches the mean lap.
+
+    Residual: ``v_sim(s_i) - v_mean(s_i)`` on the grid. Each evaluation is one lap solve; the
+    budget is a hard cap (a further request returns the last residual, so the optimiser stops).
+    Standard errors of the scales from ``(JᵀJ)⁻¹ σ²`` at the optimum are indicative only (the
+    residuals are strongly correlated along the lap).
+    """
+    params = tuple(params)
+    cache: dict[tuple, np.ndarray] = {}
+    solves = [0]
+    last = [None]
+
+    def residual(x):
+        key = tuple(np.round(x, 12))
+        if key in cache:
+            return cache[key]
+        if solves[0] >= max_lap_solves:
+            return last[0]
+        solves[0] += 1
+        v = sim_speed_on_grid(apply_scales(vehicle, params, x), track, band.distance_m,
+                              lap_length_m, settings)
+        r = v - band.mean_mps
+        cache[key] = r
+        last[0] = r
+        return r
+
+    x0 = np.ones(len(params))
+    r0 = residual(x0)
+    sim_before = r0 + band.mean_mps
+    n_par = len(params)
+    # trf with 2-point differences: 1 + n_par solves per iteration
+    max_nfev = max(1, (max_lap_solves - 1) // (n_par + 1))
+    sol = least_squares(residual, x0, bounds=([p.lower for p in params], [p.upper for p in params]),
+                        diff_step=1e-3, x_scale=1.0, max_nfev=max_nfev, method="trf",
+                        xtol=1e-4, ftol=1e-6)
+    x = sol.x
+    tuned = apply_scales(vehicle, params, x)
+    key = tuple(np.round(x, 12))
+    r1 = cache.get(key)
+    if r1 is None:
+        r1 = sim_speed_on_grid(tuned, track, band.distance_m, lap_length_m, settings) - band.mean_mps
+        solves[0] += 1
+    dof = max(r1.size - n_par, 1)
+    se: dict[str, float | None] = {}
+    try:
+        cov = np.linalg.inv(sol.jac.T @ sol.jac) * float(r1 @ r1) / dof
+        se = {p.name: float(math.sqrt(max(cov[i, i], 0.0))) for i, p in enumerate(params)}
+    except np.linalg.LinAlgError:
+        se = {p.name: None for p in params}
+
+    def fields(v: Vehicle) -> dict[str, float]:
+        return {path: _get(v, path) for p in params for path in p.paths}
+
+    return TuneResult(params=[p.name for p in params],
+                      scales={p.name: float(xi) for p, xi in zip(params, x)},
+                      values=fields(tuned), initial_values=fields(vehicle), vehicle=tuned,
+                      sim_before_mps=sim_before, sim_after_mps=r1 + band.mean_mps,
+                      score_before=band_score(band, sim_before),
+                      score_after=band_score(band, r1 + band.mean_mps),
+                      lap_solves=solves[0], status=str(sol.message), scale_std_error=se)
+
+
+def plot_band(band: SpeedBand, lapset: LapSet | None = None, sim_before_mps=None,
+              sim_after_mps=None, title: str = ""):
+    """The guide's figure: laps (thin), band (shaded), mean (solid), tuned sim (dashed)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(11, 4.8))
+    d = band.distance_m
+    if lapset is not None:
+        for row in lapset.speed_mps:
+            ax.plot(d, row, color="0.75", lw=0.4, zorder=1)
+    ax.fill_between(d, band.lower_mps, band.upper_mps, color="tab:blue", alpha=0.3, lw=0,
+                    label=f"band: mean ± {band.k_sigma:g}σ", zorder=2)
+    ax.plot(d, band.mean_mps, color="tab:orange", lw=1.4, label=f"mean of {band.n_laps} laps",
+            zorder=3)
+    if sim_before_mps is not None:
+        ax.plot(d, sim_before_mps, color="tab:red", lw=0.9, ls=":", label="lap sim, untuned",
+                zorder=4)
+    if sim_after_mps is not None:
+        ax.plot(d, sim_after_mps, color="k", lw=1.2, ls="--", label="lap sim, tuned", zorder=5)
+    ax.set_xlabel("distance [m]")
+    ax.set_ylabel("speed [m/s]")
+    ax.set_xlim(d[0], d[-1])
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    if title:
+        ax.set_title(title)
+    fig.tight_layout()
+    return fig
