@@ -1,5 +1,71 @@
-# lapcal pipeline. `dvc repro` reruns what changed; see README "Pipeline".
+# lapcal pipeline: demo data -> ingest -> calibrate -> simulate -> report, per test day.
+# `dvc repro` reruns what changed (configs in conf/ are deps); see README "Pipeline".
 stages:
+  demo_track:
+    cmd: python -m pipelines.demo_track --out outputs/demo/track_channels.parquet
+    deps:
+      - pipelines/demo_track.py
+      - models
+      - conf/vehicle/wr217e.yaml
+      - data/tracks/fsae_autocross
+    outs:
+      - outputs/demo/track_channels.parquet
+
+  demo:
+    cmd: lapcal-demo --out data/raw/demo --track-channels outputs/demo/track_channels.parquet
+    deps:
+      - pipelines/demo_testday.py
+      - outputs/demo/track_channels.parquet
+    outs:
+      - data/raw/demo
+
+  ingest:
+    cmd: lapcal-ingest --all data/raw --json data/processed/ingest_report.json
+    deps:
+      - data/raw
+      - pipelines/ingest
+      - pipelines/ingest_cli.py
+      - conf/logger
+      - conf/units.yaml
+    outs:
+      - data/processed:
+          persist: true
+      - data/catalog.duckdb:
+          persist: true
+
+  calibrate:
+    foreach: ${testdays}
+    do:
+      cmd: lapcal-calibrate testday=${item}
+      deps:
+        - data/processed
+        - calibration
+        - pipelines/calibrate.py
+        - conf/calibrate.yaml
+        - conf/vehicle/wr217e.yaml
+      outs:
+        - data/calibrated/${item}
+        - conf/vehicle/calibrated/${item}.yaml:
+            cache: false
+
+  simulate:
+    foreach: ${testdays}
+    do:
+      cmd: python -m pipelines.simulate --testday ${item} --out outputs
+      deps:
+        - conf/vehicle/calibrated/${item}.yaml
+        - conf/vehicle/wr217e.yaml
+        - conf/sim.yaml
+        - conf/event
+        - models
+        - data/tracks
+        - pipelines/sim.py
+        - pipelines/simulate.py
+        - reports/accel_plots.py
+        - reports/lap_plots.py
+      outs:
+        - outputs/${item}/sim
+
   accel:
     foreach: [wr217e, traction_limit, traction_limit_80kw]
     do:
@@ -7,7 +73,9 @@ stages:
       deps:
         - conf/sim.yaml
         - conf/event/accel.yaml
-        - conf/vehicle
+        - conf/vehicle/wr217e.yaml
+        - conf/vehicle/traction_limit.yaml
+        - conf/vehicle/traction_limit_80kw.yaml
         - models
         - pipelines/sim.py
         - reports/accel_plots.py
