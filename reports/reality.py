@@ -1,0 +1,113 @@
+"""Reality vs expectation (guide, "Model Validation"): the design vehicle and the calibrated one
+through the same events, side by side with absolute and relative deltas.
+
+Inputs are the simulate stage's ``<sim_root>/<testday>/sim/<design|calibrated>/<event>/summary.json``.
+Peak tire torque is ``F_x · r_tire`` at each tire (``peak_tire_torque_nm``); the table shows the
+largest of the four, the guide's "peak tire torque".
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable
+
+KINDS = ("design", "calibrated")
+EVENTS = ("accel", "autocross", "endurance")
+
+
+@dataclass(frozen=True)
+class Metric:
+    key: str            # metrics.json name, carries the unit
+    label: str
+    unit: str
+    event: str
+    get: Callable[[dict], float | None]
+
+
+@dataclass(frozen=True)
+class Row:
+    key: str
+    label: str
+    unit: str
+    event: str
+    design: float | None
+    calibrated: float | None
+    delta: float | None          # calibrated - design, in unit
+    delta_pct: float | None      # 100 * delta / design
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _tire_max(summary: dict, tires=("fl", "fr", "rl", "rr")) -> float | None:
+    t = summary.get("peak_tire_torque_nm") or {}
+    vals = [float(t[k]) for k in tires if t.get(k) is not None]
+    return max(vals) if vals else None
+
+
+def _field(name: str) -> Callable[[dict], float | None]:
+    def get(summary: dict) -> float | None:
+        v = summary.get(name)
+        return None if v is None else float(v)
+    return get
+
+
+METRICS = (
+    Metric("accel_time_s", "Accel time (75 m)", "s", "accel", _field("time_s")),
+    Metric("accel_peak_tire_torque_nm", "Peak tire torque (accel, any tire)", "N·m", "accel",
+           _tire_max),
+    Metric("accel_peak_elec_power_kw", "Peak electrical power (accel)", "kW", "accel",
+           _field("peak_elec_power_kw")),
+    Metric("autocross_time_s", "Autocross time", "s", "autocross", _field("time_s")),
+    Metric("autocross_peak_elec_power_kw", "Peak electrical power (autocross)", "kW", "autocross",
+           _field("peak_elec_power_kw")),
+    Metric("endurance_time_s", "Endurance time", "s", "endurance", _field("time_s")),
+    Metric("endurance_energy_kwh", "Endurance energy at the terminals", "kWh", "endurance",
+           _field("energy_terminal_kwh")),
+    Metric("endurance_mean_elec_power_kw", "Endurance mean electrical power", "kW", "endurance",
+           _field("mean_elec_power_kw")),
+)
+
+
+def summary_path(sim_root: Path | str, testday: str, kind: str, event: str) -> Path:
+    return Path(sim_root) / testday / "sim" / kind / event / "summary.json"
+
+
+def load_summaries(sim_root: Path | str, testday: str) -> dict[str, dict[str, dict]]:
+    """{kind: {event: summary}} for the summaries that exist (missing ones are left out)."""
+    out: dict[str, dict[str, dict]] = {}
+    for kind in KINDS:
+        for event in EVENTS:
+            p = summary_path(sim_root, testday, kind, event)
+            if p.is_file():
+                out.setdefault(kind, {})[event] = json.loads(p.read_text(encoding="utf-8"))
+    return out
+
+
+def reality_table(summaries: dict[str, dict[str, dict]], metrics=METRICS) -> list[Row]:
+    """One row per metric; a value is None where its event was not simulated."""
+    rows = []
+    for m in metrics:
+        vals = []
+        for kind in KINDS:
+            s = summaries.get(kind, {}).get(m.event)
+            vals.append(m.get(s) if s is not None else None)
+        d, c = vals
+        delta = c - d if d is not None and c is not None else None
+        pct = 100.0 * delta / d if delta is not None and d not in (0, 0.0) else None
+        rows.append(Row(m.key, m.label, m.unit, m.event, d, c, delta, pct))
+    return rows
+
+
+def effects_text(rows: list[Row]) -> list[str]:
+    """The guide's bullet list ("Accel times increased by 40 %") from the table."""
+    out = []
+    for r in rows:
+        if r.delta_pct is None:
+            continue
+        word = "increased" if r.delta > 0 else "decreased" if r.delta < 0 else "unchanged"
+        change = f" by {abs(r.delta_pct):.1f} %" if r.delta != 0 else ""
+        out.append(f"{r.label} {word}{change} ({r.design:.4g} → {r.calibrated:.4g} {r.unit})")
+    return out
