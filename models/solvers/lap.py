@@ -118,9 +118,11 @@ def _interp_corner(tab_logk, tab_logv, kappa):
 
 @njit(cache=True)
 def speed_profile(p, model, kappa, grade, ds, closed, v_start, tab_logk, tab_logv, ocv_nodes,
-                  elec, tol, max_iter, v_tol, v_iter, v_out, vc_out):
+                  elec, tol, max_iter, v_tol, v_iter, v_out, vc_out, fx_out, full_out):
     """Fill v_out (speed at each node) and vc_out (cornering limit), with the pack OCV expected
-    at each node (ocv_nodes: from the SOC the energy pass predicts). Returns non-converged
+    at each node (ocv_nodes: from the SOC the energy pass predicts); fx_out[i] holds the tire
+    forces of node i's full-throttle solve and full_out[i] = 1 where the profile follows it (the
+    energy pass reuses those forces: they are what the limits allowed). Returns non-converged
     load-transfer solves. Open tracks start at v_start and end free."""
     n = kappa.shape[0]
     w = np.zeros((N_WORK_ROWS, 4))
@@ -179,18 +181,26 @@ def speed_profile(p, model, kappa, grade, ds, closed, v_start, tab_logk, tab_log
         a_net = a - G_MPS2 * math.sin(grade[i])
         v2 = v * v + 2.0 * a_net * ds
         vn = math.sqrt(v2) if v2 > 0.0 else 0.0
+        for q in range(4):
+            fx_out[i, q] = w[FX, q]
+        full_out[i] = 1.0 if vn <= bwd[nx] else 0.0
         vn = min(vn, bwd[nx])
         if closed and j == steps - 1:
-            fwd[nx] = min(fwd[nx], vn)
+            if vn < fwd[nx]:
+                fwd[nx] = vn
+            else:
+                full_out[i] = 0.0
         else:
             fwd[nx] = vn
+    if not closed:
+        full_out[n - 1] = 0.0
     return bad
 
 
 
 @njit(cache=True)
-def energy_pass(p, model, kappa, grade, ds, closed, v, vc, v_next, soc0, lap, t0, e_term0,
-                e_cell0, out):
+def energy_pass(p, model, kappa, grade, ds, closed, v, vc, fx_full, full, v_next, soc0, lap, t0,
+                e_term0, e_cell0, out):
     """Walk the speed profile v in order, filling one row of out per node; on a closed track the
     last segment runs to v_next (the next lap's start speed). Returns (time at the end, SOC at the
     end, terminal energy [J], cell energy [J], largest drive deficit [N])."""
@@ -227,7 +237,23 @@ def energy_pass(p, model, kappa, grade, ds, closed, v, vc, v_next, soc0, lap, t0
         cur = 0.0
         brake = 0.0
         deficit = 0.0
-        for _ in range(3 if elec else 1):
+        full_node = full[i] != 0.0 and f_req > 0.0 and not (last and not closed)
+        if full_node:
+            # full throttle: the forces the forward pass found within grip, motor and power
+            # limits (rescaled by the few-ppm difference of f_req); only the current follows
+            tot = 0.0
+            for q in range(4):
+                tot += fx_full[i, q]
+            motor_caps(p, vi, kappa[i], v_dc, w)
+            for q in range(4):
+                w[FX, q] = fx_full[i, q] * (f_req / tot if tot > 0.0 else 0.0)
+            deficit = max(f_req - tot, 0.0) if tot < f_req * (1.0 - 1e-6) else 0.0
+            if elec:
+                p_dc = motor_states(p, vi, kappa[i], w)
+                cur = current_for_power_a(ocv, p.r_pack, p_dc)
+                if math.isnan(cur):
+                    cur = ocv / (2.0 * p.r_pack)
+        for _ in range(0 if full_node else (3 if elec else 1)):
             motor_caps(p, vi, kappa[i], v_dc, w)
             brake = 0.0
             cap_total = 0.0
@@ -426,10 +452,12 @@ def run_laps(vehicle: Vehicle, track: Track, n_laps: int = 1, v_start_mps: float
 
     def profile(closed_pass: bool, v0: float, soc_nodes: np.ndarray):
         ocv_nodes = ocv_of(soc_nodes) if elec else np.full(n, 1e9)
-        v_out, vc_out = np.empty(n), np.empty(n)
+        v_out, vc_out, full = np.empty(n), np.empty(n), np.zeros(n)
+        fx = np.zeros((n, 4))
         nb = speed_profile(p, model, kappa, grade, ds, closed_pass, v0, logk, logv, ocv_nodes,
-                           elec, s.tol_mps2, s.max_iter, s.v_tol_v, s.v_iter, v_out, vc_out)
-        return v_out, vc_out, nb
+                           elec, s.tol_mps2, s.max_iter, s.v_tol_v, s.v_iter, v_out, vc_out, fx,
+                           full)
+        return v_out, vc_out, nb, fx, full
 
     soc_drop = None  # SOC used from the line to each node on the previous lap
     rows = None
@@ -440,21 +468,26 @@ def run_laps(vehicle: Vehicle, track: Track, n_laps: int = 1, v_start_mps: float
         passes = 1 if soc_drop is not None else (2 if elec else 1)
         pred = soc - soc_drop if soc_drop is not None else np.full(n, soc)
         for _ in range(passes):
-            v_f, vc_f, nb = profile(track.closed, float(v_start_mps), pred)
+            v_f, vc_f, nb, fx_f, full_f = profile(track.closed, float(v_start_mps), pred)
             bad += nb
             profiles += 1
-            use_v = v_f
+            use_v, use_fx, use_full = v_f, fx_f, full_f
             if track.closed and standing:
                 # from rest at the line; slower than the flying lap until it merges with it, and
                 # braking for what lies ahead as the flying lap does: min(forward from rest, flying)
-                v_open, _, nb = profile(False, 0.0, pred)
+                v_open, _, nb, fx_o, full_o = profile(False, 0.0, pred)
                 bad += nb
                 profiles += 1
                 use_v = np.minimum(v_open, v_f)
+                from_open = v_open <= v_f
+                use_fx = np.where(from_open[:, None], fx_o, fx_f)
+                # a node follows its full-throttle solve only if the next node kept that profile
+                nxt_open = np.append(from_open[1:], False)
+                use_full = np.where(from_open, full_o * nxt_open, full_f * ~nxt_open)
             v_next = float(v_f[0]) if track.closed else float(use_v[-1])
             rows = out[lap * n:(lap + 1) * n]
             t_end, soc_end, e_term_new, e_cell_new, deficit = energy_pass(
-                p, model, kappa, grade, ds, track.closed, use_v, vc_f, v_next, soc,
+                p, model, kappa, grade, ds, track.closed, use_v, vc_f, use_fx, use_full, v_next, soc,
                 float(lap + 1), t, e_term, e_cell, rows)
             pred = rows[:, 20].copy()  # this lap's own SOC trace, for a second pass
         soc_drop = soc - rows[:, 20] if elec else None
