@@ -1,0 +1,74 @@
+"""Report stage: one self-contained HTML per test day, metrics.json and velocity.csv.
+
+    python -m pipelines.report --testday demo [--processed data/processed
+        --catalog data/catalog.duckdb --calibrated data/calibrated --sim outputs --out reports]
+
+Writes ``<out>/<testday>/index.html``, ``metrics.json`` (``dvc metrics``) and ``velocity.csv``
+(``dvc plots``: distance_m, mean_mps, lower_mps, upper_mps, sim_mps, sim_untuned_mps).
+The library is ``reports.testday_report.build_report``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+from pipelines.config import CONF_DIR, compose_config
+from pipelines.ingest.store import read_metadata
+
+
+def session_power_limit_w(processed_root: Path, testday: str) -> float | None:
+    """The software power limit [W] the logged laps were driven at: the event config named like
+    the track run's session (``conf/event/endurance.yaml`` for ``session: endurance``)."""
+    for p in sorted((Path(processed_root) / testday).glob("*.parquet")):
+        meta = read_metadata(p)
+        session = meta.get("session")
+        if meta.get("kind") != "track" or not session:
+            continue
+        if (CONF_DIR / "event" / f"{session}.yaml").is_file():
+            event = compose_config("sim", [f"event={session}"]).event
+            limit = event.get("software_limit_w")
+            return None if limit is None else float(limit)
+    return None
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--testday", required=True)
+    ap.add_argument("--processed", type=Path, default=Path("data/processed"))
+    ap.add_argument("--catalog", type=Path, default=Path("data/catalog.duckdb"))
+    ap.add_argument("--calibrated", type=Path, default=Path("data/calibrated"))
+    ap.add_argument("--sim", type=Path, default=Path("outputs"),
+                    help="simulate outputs root (<sim>/<testday>/sim/<kind>/<event>/)")
+    ap.add_argument("--out", type=Path, default=Path("reports"))
+    ap.add_argument("--k-sigma", type=float, default=2.0, help="band half-width in σ")
+    ap.add_argument("--band-power-limit-kw", type=float, default=None,
+                    help="power limit of the band's lap sim (default: the session's event)")
+    ap.add_argument("--max-lap-solves", type=int, default=60)
+    a = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    from reports.testday_report import build_report
+
+    limit_w = (a.band_power_limit_kw * 1e3 if a.band_power_limit_kw is not None
+               else session_power_limit_w(a.processed, a.testday))
+    try:
+        m = build_report(a.testday, processed_root=a.processed, catalog_path=a.catalog,
+                         calibrated_root=a.calibrated, sim_root=a.sim, out_root=a.out,
+                         band_software_limit_w=limit_w, k_sigma=a.k_sigma,
+                         max_lap_solves=a.max_lap_solves)
+    except ValueError as exc:
+        print(f"lapcal-report: error: {exc}", file=sys.stderr)
+        return 2
+    band = m.get("lap_band") or {}
+    print(json.dumps({"missing": m["missing"],
+                      "inside_share_after": band.get("inside_share_after"),
+                      "rms_error_mps_after": band.get("rms_error_mps_after")}))
+    print(f"report: {m['paths']['html']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,492 @@
+"""One self-contained HTML report per test day, plus ``metrics.json`` (for ``dvc metrics``) and
+``velocity.csv`` (for ``dvc plots``).
+
+    build_report("demo", processed_root=..., catalog_path=..., calibrated_root=..., sim_root=...,
+                 out_root="reports")  ->  reports/demo/{index.html, metrics.json, velocity.csv}
+
+Sections: test day, reality vs expectation, lost torque, track data (band, tuned lap sim),
+calibration fits (status, reason, diagnostics), comparisons, ingest (runs, problems, channels),
+provenance. Figures are embedded as base64 PNG. Every string that comes from a log, a YAML, the
+catalog or a calibration result goes through ``html.escape`` (``_e``); nothing else is emitted
+unescaped except the fixed markup of this module. A section whose input is absent (no dyno run,
+no sim output, too few laps) says so in the report and in ``metrics.json["missing"]``; any other
+error propagates (the stage fails rather than reporting less silently).
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime as dt
+import html
+import io
+import json
+import logging
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from models.params import Vehicle, replace_path, replace_paths, vehicle_from_config
+from pipelines.ingest.store import load_run, read_metadata
+from pipelines.ingest.testday import ID_RE
+from reports import lap_band, lost_torque, reality
+
+log = logging.getLogger("lapcal.report")
+
+
+class MissingInput(Exception):
+    """An input of one section does not exist (the report notes it and goes on)."""
+
+
+def _e(value) -> str:
+    """Escaped text of anything (None as an em dash)."""
+    if value is None:
+        return "—"
+    return html.escape(str(value), quote=True)
+
+
+def _num(value, digits: int = 4) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return _e(value)
+    if isinstance(value, (int, np.integer)):
+        return _e(int(value))
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        if not math.isfinite(v):
+            return _e(v)
+        return _e(f"{v:.{digits}g}")
+    return _e(value)
+
+
+def _table(headers: list[str], rows: list[list], cls: str = "") -> str:
+    """An HTML table; every header and cell escaped (numbers formatted by _num)."""
+    head = "".join(f"<th>{_e(h)}</th>" for h in headers)
+    body = "".join("<tr>" + "".join(f"<td>{_num(c)}</td>" for c in r) + "</tr>" for r in rows)
+    return f'<table class="{_e(cls)}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+
+
+def _img_bytes(png: bytes, alt: str) -> str:
+    return (f'<img alt="{_e(alt)}" src="data:image/png;base64,'
+            f'{base64.b64encode(png).decode("ascii")}">')
+
+
+def _fig(fig, alt: str) -> str:
+    import matplotlib.pyplot as plt
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    return _img_bytes(buf.getvalue(), alt)
+
+
+def _missing(what: str, why) -> str:
+    return f'<p class="missing">Not available: {_e(what)} — {_e(why)}</p>'
+
+
+@dataclass
+class ReportInputs:
+    testday: str
+    processed_root: Path
+    catalog_path: Path
+    calibrated_root: Path
+    sim_root: Path
+    out_root: Path
+    design: Vehicle | None = None
+    calibrated: Vehicle | None = None
+    band_software_limit_w: float | None = None  # the session's power limit for the band sim
+    k_sigma: float = 2.0
+    max_lap_solves: int = 60
+    calibration: dict | None = field(default=None, repr=False)
+
+
+# --- inputs ----------------------------------------------------------------------------------
+
+def load_calibration(calibrated_root: Path, testday: str) -> dict:
+    p = Path(calibrated_root) / testday / "calibration.json"
+    if not p.is_file():
+        raise MissingInput(f"{p}: no calibration results")
+    return json.loads(p.read_text(encoding="utf-8"))
+
+
+def resolve_vehicles(inp: ReportInputs, summaries: dict) -> tuple[Vehicle, Vehicle]:
+    """Design and calibrated vehicles: as given; else the ones the simulate stage ran (its
+    summaries' ``vehicle_params``, accel first); else the design config with the calibration's
+    overrides applied."""
+    def from_summary(kind: str) -> Vehicle | None:
+        for ev in ("accel", "autocross"):
+            params = summaries.get(kind, {}).get(ev, {}).get("vehicle_params")
+            if params:
+                return vehicle_from_config(params)
+        return None
+
+    design = inp.design or from_summary("design")
+    calibrated = inp.calibrated or from_summary("calibrated")
+    cal = inp.calibration or {}
+    if design is None:
+        from pipelines.config import load_vehicle
+        design = load_vehicle(cal.get("design_vehicle") or "wr217e")
+    if calibrated is None:
+        if not cal.get("overrides"):
+            raise MissingInput("no calibrated vehicle (no sim summary, no calibration overrides)")
+        calibrated = replace_paths(design, dict(cal["overrides"]))
+    return design, calibrated
+
+
+def _catalog(inp: ReportInputs):
+    if not Path(inp.catalog_path).is_file():
+        raise MissingInput(f"{inp.catalog_path}: no catalog")
+    from pipelines.ingest.catalog import connect_readonly
+    return connect_readonly(inp.catalog_path)
+
+
+def _track_runs(processed_root: Path, testday: str) -> list[str]:
+    day = Path(processed_root) / testday
+    return sorted(p.stem for p in day.glob("*.parquet") if read_metadata(p).get("kind") == "track")
+
+
+# --- sections ---------------------------------------------------------------------------------
+
+def section_testday(inp: ReportInputs) -> tuple[str, dict]:
+    attrs = None
+    try:
+        con = _catalog(inp)
+        try:
+            row = con.execute("SELECT testday, date, venue, vehicle, ambient_temp_c, "
+                              "air_density_kgpm3, notes FROM testdays WHERE testday = ?",
+                              [inp.testday]).fetchone()
+        finally:
+            con.close()
+        if row:
+            attrs = dict(zip(["testday", "date", "venue", "vehicle", "ambient_temp_c",
+                              "air_density_kgpm3", "notes"], row))
+    except MissingInput:
+        pass
+    if attrs is None:
+        day = Path(inp.processed_root) / inp.testday
+        for p in sorted(day.glob("*.parquet")):
+            attrs = read_metadata(p).get("testday_attributes")
+            if attrs:
+                break
+    if not attrs:
+        return _missing("test-day attributes", "no catalog row and no processed run"), {}
+    keys = ["date", "venue", "vehicle", "ambient_temp_c", "air_density_kgpm3", "notes"]
+    rows = [[k, attrs.get(k)] for k in keys if k in attrs]
+    return _table(["attribute", "value"], rows, "kv"), {}
+
+
+def section_reality(inp: ReportInputs, summaries: dict) -> tuple[str, dict]:
+    if not summaries:
+        raise MissingInput(f"no simulate outputs under {Path(inp.sim_root) / inp.testday / 'sim'}")
+    rows = reality.reality_table(summaries)
+    tab = _table(["metric", "event", "unit", "design (expectation)", "calibrated (reality)",
+                  "Δ", "Δ %"],
+                 [[r.label, r.event, r.unit, r.design, r.calibrated, r.delta,
+                   None if r.delta_pct is None else round(r.delta_pct, 2)] for r in rows])
+    effects = "".join(f"<li>{_e(t)}</li>" for t in reality.effects_text(rows))
+    missing = [f"{k}/{ev}" for k in reality.KINDS for ev in reality.EVENTS
+               if ev not in summaries.get(k, {})]
+    note = (f'<p class="missing">No simulate output for: {_e(", ".join(missing))}</p>'
+            if missing else "")
+    body = (f"{tab}<h3>Effects on the vehicle</h3><ul>{effects}</ul>{note}"
+            "<p>Δ = calibrated − design; Δ % relative to design. Peak tire torque is "
+            "F<sub>x</sub>·r<sub>tire</sub>, the largest of the four tires.</p>")
+    metrics = {r.key: {"design": r.design, "calibrated": r.calibrated, "delta": r.delta,
+                       "delta_pct": r.delta_pct} for r in rows}
+    return body, metrics
+
+
+def section_lost_torque(inp: ReportInputs, design: Vehicle, calibrated: Vehicle
+                        ) -> tuple[str, dict]:
+    envs = lost_torque.testday_envelopes(inp.processed_root, inp.testday, design, calibrated)
+    if not envs:
+        raise MissingInput("no dyno runs in the processed test day")
+    rows = [[e.motor, e.where, e.run, e.dc_voltage_v, e.peak_design_nm, e.peak_calibrated_nm,
+             e.peak_measured_nm, round(e.lost_pct, 1)] for e in envs]
+    tab = _table(["motor", "at", "run", "DC link [V]", "design peak [N·m]",
+                  "calibrated peak [N·m]", "measured peak [N·m]", "lost from design [%]"], rows)
+    figs = "".join(f'<figure>{_fig(lost_torque.plot_envelope(e), f"{e.motor} {e.where}")}'
+                   f"<figcaption>{_e(e.run)}: {_e(e.motor)} motor at the "
+                   f"{_e(e.where)}</figcaption></figure>" for e in envs)
+    q = envs[0].quantile
+    text = (f"<p>Measured: {100 * q:g}th percentile of torque per speed bin "
+            f"(≥ 20 samples per bin). Design and calibrated envelopes from the motor model "
+            "(K<sub>t</sub>·I<sub>max</sub>, peak power, back-EMF) at the run's median DC-link "
+            "voltage; at the wheel × gear ratio × transmission efficiency.</p>")
+    metrics = {f"{e.motor}_{e.where}": {"peak_design_nm": e.peak_design_nm,
+                                        "peak_measured_nm": e.peak_measured_nm,
+                                        "lost_pct": e.lost_pct} for e in envs}
+    return text + tab + f'<div class="figs">{figs}</div>', metrics
+
+
+@dataclass
+class BandOutcome:
+    band: lap_band.SpeedBand
+    lapset: lap_band.LapSet
+    tune: lap_band.TuneResult
+    run: str
+
+
+def compute_band(inp: ReportInputs, calibrated: Vehicle) -> BandOutcome:
+    runs = _track_runs(inp.processed_root, inp.testday)
+    if not runs:
+        raise MissingInput("no track runs in the processed test day")
+    best = None
+    for run in runs:  # the run with the most flying laps
+        df, meta = load_run(inp.processed_root, inp.testday, run)
+        n = len(lap_band.flying_laps(meta.get("laps") or []))
+        if best is None or n > best[0]:
+            best = (n, run, df, meta)
+    _, run, df, meta = best
+    try:
+        lapset = lap_band.laps_on_grid(df, meta.get("laps") or [])
+    except lap_band.LapBandError as exc:
+        raise MissingInput(f"run {run}: {exc}") from exc
+    band = lap_band.speed_band(lapset, inp.k_sigma)
+    track = lap_band.track_from_laps(lapset)
+    vehicle = calibrated
+    if inp.band_software_limit_w is not None:
+        vehicle = replace_path(vehicle, "power_limit.software_limit_w",
+                               float(inp.band_software_limit_w))
+    tune = lap_band.tune_to_mean(vehicle, track, band, lapset.lap_length_m,
+                                 max_lap_solves=inp.max_lap_solves)
+    return BandOutcome(band, lapset, tune, run)
+
+
+def section_band(inp: ReportInputs, out: BandOutcome) -> tuple[str, dict]:
+    b, t, ls = out.band, out.tune, out.lapset
+    fig = lap_band.plot_band(b, ls, t.sim_before_mps, t.sim_after_mps,
+                             title=f"{out.run}: {b.n_laps} flying laps")
+    scores = _table(["lap sim", "inside band [% of distance]", "RMS speed error [m/s]",
+                     "mean error [m/s]", "max |error| [m/s]"],
+                    [[name, 100 * s["inside_share"], s["rms_error_mps"], s["mean_error_mps"],
+                      s["max_abs_error_mps"]]
+                     for name, s in (("calibrated, untuned", t.score_before),
+                                     ("tuned to the mean lap", t.score_after))])
+    tuned = _table(["parameter", "scale", "std error (indicative)"],
+                   [[k, v, t.scale_std_error.get(k)] for k, v in t.scales.items()])
+    values = _table(["vehicle field", "calibrated", "tuned"],
+                    [[k, t.initial_values[k], t.values[k]] for k in t.values])
+    laps = _table(["lap", "lap time [s]", "integrated length [m]"],
+                  [[lp, lt, ll] for lp, lt, ll in zip(ls.laps, ls.lap_times_s, ls.lap_lengths_m)])
+    limit = (f"{inp.band_software_limit_w / 1e3:g} kW software power limit"
+             if inp.band_software_limit_w is not None else "the vehicle's own power limit")
+    text = (f"<p>Band: {_e(b.definition)}, on a {_e(f'{ls.lap_length_m / b.distance_m.size:.3g}')}"
+            f" m grid; each lap's distance ∫v dt scaled to the mean lap length "
+            f"{_e(f'{ls.lap_length_m:.1f}')} m. Out and in laps excluded. Lap sim: flying lap "
+            f"of the calibrated vehicle ({_e(limit)}) on the track built from the mean lap "
+            "(speed and yaw rate, closed). Tuning: bounded least squares on the speed error "
+            f"({t.lap_solves} lap solves; {_e(t.status)})</p>")
+    body = (f"{_fig(fig, 'lap speed band')}{text}{scores}<h3>Tuned parameters</h3>{tuned}"
+            f"{values}<details><summary>Laps used</summary>{laps}</details>")
+    metrics = {"run": out.run, "n_laps": b.n_laps, "k_sigma": b.k_sigma,
+               "lap_length_m": ls.lap_length_m,
+               "inside_share_before": t.score_before["inside_share"],
+               "inside_share_after": t.score_after["inside_share"],
+               "rms_error_mps_before": t.score_before["rms_error_mps"],
+               "rms_error_mps_after": t.score_after["rms_error_mps"],
+               "tuned_scales": t.scales, "tuned_values": t.values, "lap_solves": t.lap_solves}
+    return body, metrics
+
+
+def velocity_frame(out: BandOutcome) -> pd.DataFrame:
+    b, t = out.band, out.tune
+    return pd.DataFrame({"distance_m": b.distance_m, "mean_mps": b.mean_mps,
+                         "lower_mps": b.lower_mps, "upper_mps": b.upper_mps,
+                         "sim_mps": t.sim_after_mps, "sim_untuned_mps": t.sim_before_mps})
+
+
+def section_fits(inp: ReportInputs, cal: dict) -> tuple[str, dict]:
+    fits = cal.get("fits") or {}
+    rows = []
+    for name, f in fits.items():
+        ci = f.get("ci") or [None, None]
+        rows.append([name, f.get("value"), f.get("unit"), ci[0], ci[1], f.get("std_error"),
+                     f.get("residual_rms"), f.get("n_samples"), f.get("status"),
+                     f.get("reason"), f.get("applied"), f.get("method")])
+    tab = _table(["parameter", "value", "unit", "CI low", "CI high", "std error", "residual RMS",
+                  "samples", "status", "reason", "applied", "method"], rows, "fits")
+    over = _table(["vehicle field", "calibrated value"],
+                  [[k, v] for k, v in (cal.get("overrides") or {}).items()])
+    fig_dir = Path(inp.calibrated_root) / inp.testday / "fits"
+    diags = []
+    for name, f in fits.items():
+        png = fig_dir / f"{name}.png"
+        if png.is_file() and png.parent == fig_dir:
+            diags.append(f"<details><summary>{_e(name)} — {_e(f.get('status'))}"
+                         f"{': ' + _e(f.get('reason')) if f.get('reason') else ''}</summary>"
+                         f"{_img_bytes(png.read_bytes(), name)}</details>")
+    metrics = {}
+    for name, f in fits.items():
+        v = f.get("value")
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            continue
+        metrics[name] = {"value": float(v), "std_error": f.get("std_error"),
+                         "ok": f.get("status") == "ok"}
+    body = (f"{tab}<h3>Applied to the calibrated vehicle</h3>{over}"
+            f"<h3>Diagnostics</h3>{''.join(diags) or _missing('fit plots', fig_dir)}")
+    return body, metrics
+
+
+def section_comparisons(cal: dict) -> str:
+    comps = cal.get("comparisons") or {}
+    if not comps:
+        return _missing("comparisons", "the calibration compared no estimates")
+    rows = [[k, c.get("a"), c.get("b"), c.get("difference"), c.get("std_error"), c.get("z"),
+             c.get("agree"), c.get("reason")] for k, c in comps.items()]
+    return _table(["comparison", "a", "b", "a − b", "std error", "z", "agree", "reason"], rows)
+
+
+def section_ingest(inp: ReportInputs) -> tuple[str, dict]:
+    con = _catalog(inp)
+    try:
+        runs = con.execute("SELECT run, kind, motor, corner, measured_at, gear_ratio, session, "
+                           "n_samples, duration_s, sample_rate_hz FROM runs WHERE testday = ? "
+                           "ORDER BY run", [inp.testday]).fetchall()
+        probs = con.execute('SELECT severity, code, run, file, channel, "row", row_kind, message '
+                            "FROM problems WHERE testday = ? ORDER BY severity, run, file",
+                            [inp.testday]).fetchall()
+        chans = con.execute("SELECT run, channel, unit, source_file, source_name, source_unit, "
+                            "conversion, n_valid, n_samples FROM channels WHERE testday = ? "
+                            "ORDER BY run, channel", [inp.testday]).fetchall()
+        laps = con.execute("SELECT run, lap, lap_time_s, is_out_lap, is_in_lap, method FROM laps "
+                           "WHERE testday = ? ORDER BY run, lap", [inp.testday]).fetchall()
+    finally:
+        con.close()
+    body = ("<h3>Runs</h3>" + _table(["run", "kind", "motor", "corner", "measured at", "gear",
+                                      "session", "samples", "duration [s]", "rate [Hz]"],
+                                     [list(r) for r in runs])
+            + f"<h3>Problems ({len(probs)})</h3>"
+            + (_table(["severity", "code", "run", "file", "channel", "row", "row kind",
+                       "message"], [list(r) for r in probs], "problems") if probs
+               else "<p>No ingest problems recorded.</p>")
+            + "<h3>Laps</h3>" + _table(["run", "lap", "lap time [s]", "out lap", "in lap",
+                                        "method"], [list(r) for r in laps])
+            + "<details><summary>Channels</summary>"
+            + _table(["run", "channel", "unit", "source file", "source name", "source unit",
+                      "conversion", "valid", "samples"], [list(r) for r in chans])
+            + "</details>")
+    counts: dict[str, int] = {}
+    for p in probs:
+        counts[str(p[0])] = counts.get(str(p[0]), 0) + 1
+    return body, {"problems": counts, "runs": len(runs)}
+
+
+# --- assembly ---------------------------------------------------------------------------------
+
+CSS = """body{font-family:system-ui,sans-serif;margin:2em;max-width:1200px;color:#222}
+table{border-collapse:collapse;margin:.6em 0;font-size:.85em}
+th,td{border:1px solid #ccc;padding:.25em .5em;text-align:left;vertical-align:top}
+th{background:#f2f2f2}.missing{color:#a40}img{max-width:100%}
+.figs{display:flex;flex-wrap:wrap;gap:1em}figure{margin:0}figcaption{font-size:.8em}
+details{margin:.3em 0}h2{border-bottom:2px solid #ddd;padding-bottom:.2em}"""
+
+
+def build_report(testday: str, *, processed_root, catalog_path, calibrated_root, sim_root,
+                 out_root, design: Vehicle | None = None, calibrated: Vehicle | None = None,
+                 band_software_limit_w: float | None = None, k_sigma: float = 2.0,
+                 max_lap_solves: int = 60) -> dict:
+    """Write ``<out_root>/<testday>/{index.html, metrics.json, velocity.csv}``; returns the
+    metrics (with ``paths``)."""
+    if not ID_RE.match(testday or ""):
+        raise ValueError(f"test day id {testday!r} must match {ID_RE.pattern}")
+    inp = ReportInputs(testday, Path(processed_root), Path(catalog_path), Path(calibrated_root),
+                       Path(sim_root), Path(out_root), design, calibrated, band_software_limit_w,
+                       k_sigma, max_lap_solves)
+    out_dir = inp.out_root / testday
+    out_dir.mkdir(parents=True, exist_ok=True)
+    metrics: dict = {"testday": testday, "missing": {}}
+    sections: list[tuple[str, str]] = []
+
+    def run(title: str, key: str, fn):
+        try:
+            body, m = fn()
+        except MissingInput as exc:
+            log.warning("%s: %s", title, exc)
+            metrics["missing"][key] = str(exc)
+            body, m = _missing(title, exc), None
+        if m is not None and key:
+            metrics[key] = m
+        sections.append((title, body))
+
+    try:
+        inp.calibration = load_calibration(inp.calibrated_root, testday)
+    except MissingInput as exc:
+        metrics["missing"]["calibration"] = str(exc)
+    summaries = reality.load_summaries(inp.sim_root, testday)
+    vehicles: list = []
+
+    def vehicles_once():
+        if not vehicles:
+            vehicles.extend(resolve_vehicles(inp, summaries))
+        return vehicles
+
+    band_out: list = []
+
+    def band_section():
+        band_out.append(compute_band(inp, vehicles_once()[1]))
+        return section_band(inp, band_out[0])
+
+    run("Test day", "", lambda: section_testday(inp))
+    run("Reality vs expectation", "reality", lambda: section_reality(inp, summaries))
+    run("Lost torque from design intent", "lost_torque",
+        lambda: section_lost_torque(inp, *vehicles_once()))
+    run("Track data: laps, band and lap sim", "lap_band", band_section)
+
+    def fits():
+        if inp.calibration is None:
+            raise MissingInput(metrics["missing"]["calibration"])
+        return section_fits(inp, inp.calibration)
+
+    run("Calibration fits", "fits", fits)
+    run("Comparisons between estimates", "",
+        lambda: (section_comparisons(inp.calibration) if inp.calibration is not None
+                 else _missing("comparisons", "no calibration"), None))
+    run("Ingest", "ingest", lambda: section_ingest(inp))
+    prov = _table(["input", "path"], [["processed", inp.processed_root],
+                                      ["catalog", inp.catalog_path],
+                                      ["calibrated", inp.calibrated_root],
+                                      ["simulate outputs", inp.sim_root]])
+    if inp.calibration is not None:
+        prov += _table(["run", "data sha256"],
+                       [[k, v] for k, v in (inp.calibration.get("data_sha256") or {}).items()])
+    sections.append(("Provenance", prov))
+
+    velocity_path = out_dir / "velocity.csv"
+    if band_out:
+        velocity_frame(band_out[0]).to_csv(velocity_path, index=False, float_format="%.5g")
+    elif velocity_path.exists():
+        velocity_path.unlink()  # a stale trace from an earlier run would be misleading
+
+    generated = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    toc = "".join(f'<li><a href="#s{i}">{_e(t)}</a></li>' for i, (t, _) in enumerate(sections))
+    body = "".join(f'<section id="s{i}"><h2>{_e(t)}</h2>{b}</section>'
+                   for i, (t, b) in enumerate(sections))
+    doc = (f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
+           f"<title>lapcal report: {_e(testday)}</title><style>{CSS}</style></head><body>"
+           f"<h1>lapcal test-day report: {_e(testday)}</h1><p>Generated {_e(generated)}.</p>"
+           f"<ol>{toc}</ol>{body}</body></html>")
+    (out_dir / "index.html").write_text(doc, encoding="utf-8")
+    (out_dir / "metrics.json").write_text(json.dumps(_finite(metrics), indent=2, sort_keys=True),
+                                          encoding="utf-8")
+    metrics["paths"] = {"html": str(out_dir / "index.html"),
+                        "metrics": str(out_dir / "metrics.json"),
+                        "velocity": str(velocity_path) if band_out else None}
+    return metrics
+
+
+def _finite(obj):
+    """JSON-safe copy: NaN/inf become None, numpy scalars plain numbers."""
+    if isinstance(obj, dict):
+        return {str(k): _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(float(obj)) else None
+    return obj
