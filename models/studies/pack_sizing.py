@@ -192,7 +192,7 @@ class PackSizer:
         return {"cells_series": ns, "iteration": iteration, "step": step,
                 "cells_parallel": np_, "pack_resistance_ohm": r["pack_resistance_ohm"],
                 "energy_cells_wh": r["energy_cells_wh"], "soc_end": r["soc_end"],
-                "finishes": r["finishes"], "np_required": np_next}
+                "finishes": r["finishes"], "np_required": np_next, "reason": r["reason"]}
 
     def min_parallel_fixed_point(self, ns: int, np_lo: int, np_hi: int, np_guess: int,
                                  max_iter: int = 12) -> tuple[int | None, list[dict]]:
@@ -222,7 +222,7 @@ class PackSizer:
                     break
                 np_next = np_hi
             np_k = max(np_next, np_min)
-        return self._confirm_minimal(ns, np_k, np_min, np_hi, log), log
+        return self._confirm_minimal(ns, np_k, np_lo, np_hi, log), log
 
     def min_parallel_bisect(self, ns: int, np_lo: int, np_hi: int) -> tuple[int | None, list[dict]]:
         """Smallest Np in [np_lo, np_hi] for Ns by bisection on "finishes" (monotone in Np)."""
