@@ -117,13 +117,15 @@ def _interp_corner(tab_logk, tab_logv, kappa):
 
 
 @njit(cache=True)
-def speed_profile(p, model, kappa, grade, ds, closed, v_start, tab_logk, tab_logv, ocv_nodes,
+def speed_profile(p, model, kappa, grade, ds, closed, v_start, tab_logk, tab_logv, soc_start,
                   elec, tol, max_iter, v_tol, v_iter, v_out, vc_out, fx_out, full_out):
-    """Fill v_out (speed at each node) and vc_out (cornering limit), with the pack OCV expected
-    at each node (ocv_nodes: from the SOC the energy pass predicts); fx_out[i] holds the tire
+    """Fill v_out (speed at each node) and vc_out (cornering limit). The forward pass counts the
+    charge its own full-throttle solves draw (from soc_start at its first node) for the OCV that
+    limits the motors; the energy pass then integrates SOC exactly. fx_out[i] holds the tire
     forces of node i's full-throttle solve and full_out[i] = 1 where the profile follows it (the
-    energy pass reuses those forces: they are what the limits allowed). Returns non-converged
-    load-transfer solves. Open tracks start at v_start and end free."""
+    energy pass reuses those forces: they are what the limits allowed). Nodes where the car must
+    brake harder than it coasts, or holds a steady cornering limit, need no acceleration solve.
+    Returns non-converged load-transfer solves. Open tracks start at v_start and end free."""
     n = kappa.shape[0]
     w = np.zeros((N_WORK_ROWS, 4))
     for i in range(n):
@@ -167,20 +169,36 @@ def speed_profile(p, model, kappa, grade, ds, closed, v_start, tab_logk, tab_log
     fwd = v_out
     fwd[i0] = bwd[i0] if closed else min(v_start, bwd[0])
     a = 0.0
-    v_dc = ocv_nodes[i0]
+    soc = soc_start
+    ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc) if elec else 1e9
+    v_dc = ocv
+    m = p.mass_kg
     for j in range(steps):
         i = (i0 + j) % n
         nx = (i + 1) % n
         v = fwd[i]
+        vb = bwd[nx]
+        coast = (drag_n(p.rho, p.c_d, p.area_m2, v) + p.c_rr * m * G_MPS2) / m \
+            + G_MPS2 * math.sin(grade[i])
+        if (vb * vb - v * v) / (2.0 * ds) < -coast - 1.0 or (vb == v and v == vc_out[i]):
+            # braking zone or steady at the cornering limit: the next speed is bwd's
+            for q in range(4):
+                fx_out[i, q] = 0.0
+            full_out[i] = 0.0
+            fwd[nx] = vb if not (closed and j == steps - 1) else min(fwd[nx], vb)
+            continue
         a, its, ok, k, cur, vt = max_accel(p, model, v, v * v * kappa[i], kappa[i], elec,
-                                           ocv_nodes[i], v_dc, a, tol, max_iter, v_tol, v_iter, w)
-        if elec:
-            v_dc = vt
+                                           ocv, v_dc, a, tol, max_iter, v_tol, v_iter, w)
         if not ok:
             bad += 1
         a_net = a - G_MPS2 * math.sin(grade[i])
         v2 = v * v + 2.0 * a_net * ds
         vn = math.sqrt(v2) if v2 > 0.0 else 0.0
+        if elec:
+            vv = v + min(vn, vb)
+            soc -= cur * (2.0 * ds / vv if vv > 0.0 else 0.0) / p.capacity_c
+            ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc)
+            v_dc = vt
         for q in range(4):
             fx_out[i, q] = w[FX, q]
         full_out[i] = 1.0 if vn <= bwd[nx] else 0.0
@@ -353,6 +371,9 @@ class LapSettings:
     v_tol_v: float = 0.02
     v_iter: int = 20
     table_points: int = 160
+    # endurance: a flying lap's speed profile is reused while the lap-start OCV stays within this
+    # of the one it was computed at (the energy pass always integrates SOC exactly); 0: every lap
+    profile_ocv_tol_v: float = 1.0
 
 
 @dataclass
@@ -417,9 +438,9 @@ def run_laps(vehicle: Vehicle, track: Track, n_laps: int = 1, v_start_mps: float
              settings: LapSettings | None = None, standing_start: bool = True) -> LapResult:
     """Drive ``n_laps`` of ``track`` (closed) or the open track once.
 
-    Closed track, standing_start: lap 1 from rest at the line, the rest flying; every lap's speed
-    profile is computed with the OCV its SOC is predicted to have at each node (the previous
-    lap's SOC use, shifted). standing_start=False: every lap flying.
+    Closed track, standing_start: lap 1 from rest at the line, the rest flying; a flying lap's
+    speed profile is recomputed when the lap-start OCV moved by more than
+    ``settings.profile_ocv_tol_v``. standing_start=False: every lap flying.
     """
     s = settings or LapSettings()
     if s.model not in MODEL_CODES:
@@ -448,50 +469,40 @@ def run_laps(vehicle: Vehicle, track: Track, n_laps: int = 1, v_start_mps: float
     warnings: list[str] = []
     logk, logv = _corner_table(p, model, float(ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc))
                                if p.has_acc else math.nan, s.table_points)
-    ocv_of = np.vectorize(lambda x: ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, x)) if elec else None
 
-    def profile(closed_pass: bool, v0: float, soc_nodes: np.ndarray):
-        ocv_nodes = ocv_of(soc_nodes) if elec else np.full(n, 1e9)
+    def profile(closed_pass: bool, v0: float, soc0: float):
         v_out, vc_out, full = np.empty(n), np.empty(n), np.zeros(n)
         fx = np.zeros((n, 4))
-        nb = speed_profile(p, model, kappa, grade, ds, closed_pass, v0, logk, logv, ocv_nodes,
-                           elec, s.tol_mps2, s.max_iter, s.v_tol_v, s.v_iter, v_out, vc_out, fx,
-                           full)
+        nb = speed_profile(p, model, kappa, grade, ds, closed_pass, v0, logk, logv, soc0, elec,
+                           s.tol_mps2, s.max_iter, s.v_tol_v, s.v_iter, v_out, vc_out, fx, full)
         return v_out, vc_out, nb, fx, full
 
-    soc_drop = None  # SOC used from the line to each node on the previous lap
-    rows = None
+    fly = None  # flying-lap profile and the lap-start OCV it was computed at
     for lap in range(n_laps):
-        standing = lap == 0 and standing_start
-        # the speed profile needs the OCV along the lap: predict the SOC from the previous lap's
-        # use; the first lap has none, so it is driven twice (constant SOC, then its own trace)
-        passes = 1 if soc_drop is not None else (2 if elec else 1)
-        pred = soc - soc_drop if soc_drop is not None else np.full(n, soc)
-        for _ in range(passes):
-            v_f, vc_f, nb, fx_f, full_f = profile(track.closed, float(v_start_mps), pred)
+        ocv = float(ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc)) if elec else 0.0
+        if fly is None or abs(ocv - fly[5]) > s.profile_ocv_tol_v:
+            fly = profile(track.closed, float(v_start_mps), soc) + (ocv,)
+            bad += fly[2]
+            profiles += 1
+        v_f, vc_f, _, fx_f, full_f, _ = fly
+        use_v, use_fx, use_full = v_f, fx_f, full_f
+        if track.closed and lap == 0 and standing_start:
+            # from rest at the line; slower than the flying lap until it merges with it, and
+            # braking for what lies ahead as the flying lap does: min(forward from rest, flying)
+            v_open, _, nb, fx_o, full_o = profile(False, 0.0, soc)
             bad += nb
             profiles += 1
-            use_v, use_fx, use_full = v_f, fx_f, full_f
-            if track.closed and standing:
-                # from rest at the line; slower than the flying lap until it merges with it, and
-                # braking for what lies ahead as the flying lap does: min(forward from rest, flying)
-                v_open, _, nb, fx_o, full_o = profile(False, 0.0, pred)
-                bad += nb
-                profiles += 1
-                use_v = np.minimum(v_open, v_f)
-                from_open = v_open <= v_f
-                use_fx = np.where(from_open[:, None], fx_o, fx_f)
-                # a node follows its full-throttle solve only if the next node kept that profile
-                nxt_open = np.append(from_open[1:], False)
-                use_full = np.where(from_open, full_o * nxt_open, full_f * ~nxt_open)
-            v_next = float(v_f[0]) if track.closed else float(use_v[-1])
-            rows = out[lap * n:(lap + 1) * n]
-            t_end, soc_end, e_term_new, e_cell_new, deficit = energy_pass(
-                p, model, kappa, grade, ds, track.closed, use_v, vc_f, use_fx, use_full, v_next, soc,
-                float(lap + 1), t, e_term, e_cell, rows)
-            pred = rows[:, 20].copy()  # this lap's own SOC trace, for a second pass
-        soc_drop = soc - rows[:, 20] if elec else None
-        soc = soc_end
+            use_v = np.minimum(v_open, v_f)
+            from_open = v_open <= v_f
+            use_fx = np.where(from_open[:, None], fx_o, fx_f)
+            # a node follows its full-throttle solve only if the next node kept that profile
+            nxt_open = np.append(from_open[1:], False)
+            use_full = np.where(from_open, full_o * nxt_open, full_f * ~nxt_open)
+        v_next = float(v_f[0]) if track.closed else float(use_v[-1])
+        rows = out[lap * n:(lap + 1) * n]
+        t_end, soc, e_term_new, e_cell_new, deficit = energy_pass(
+            p, model, kappa, grade, ds, track.closed, use_v, vc_f, use_fx, use_full, v_next, soc,
+            float(lap + 1), t, e_term, e_cell, rows)
         lap_times.append(t_end - t)
         lap_e_term.append((e_term_new - e_term) / 3600.0)
         lap_e_cell.append((e_cell_new - e_cell) / 3600.0)

@@ -92,3 +92,17 @@ def test_pack_that_cannot_supply_the_limit_is_rejected():
     car = load_vehicle("wr217e", ["accumulator.cell_resistance_ohm=0.5"])
     with pytest.raises(LapError, match="cannot supply the power limit"):
         run_laps(car, load_track("fsae_autocross"))
+
+
+def test_reused_endurance_profiles_change_little():
+    """Reusing a flying lap's profile while the OCV stays within 1 V (the default) moves the
+    result by far less than the effects the pipeline reports; the energy pass stays exact."""
+    from models.solvers.lap import LapSettings
+    car = load_vehicle("wr217e", ["power_limit.software_limit_w=40000"])
+    track = load_track("fsae_autocross")
+    exact = run_laps(car, track, n_laps=6, settings=LapSettings(profile_ocv_tol_v=0.0))
+    reuse = run_laps(car, track, n_laps=6)
+    assert reuse.profiles_computed < exact.profiles_computed
+    assert reuse.time_s == pytest.approx(exact.time_s, rel=1e-3)
+    assert sum(reuse.lap_energy_terminal_wh) == pytest.approx(sum(exact.lap_energy_terminal_wh),
+                                                              rel=2e-3)
