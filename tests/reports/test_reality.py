@@ -1,0 +1,51 @@
+"""Reality vs expectation table from simulate summaries."""
+from __future__ import annotations
+
+import pytest
+
+from reports.reality import effects_text, load_summaries, reality_table
+from tests.reports.conftest import write_summaries
+
+
+@pytest.fixture(scope="module")
+def rows(tmp_path_factory, design, weak, track):
+    root = tmp_path_factory.mktemp("sim")
+    write_summaries(root, "day1", {"design": design, "calibrated": weak}, track)
+    return {r.key: r for r in reality_table(load_summaries(root, "day1"))}
+
+
+def test_lower_kt_is_slower_with_less_tire_torque(rows):
+    assert rows["accel_time_s"].delta > 0
+    assert rows["accel_time_s"].delta_pct > 5
+    assert rows["accel_peak_tire_torque_nm"].delta < 0
+    assert rows["autocross_time_s"].delta > 0
+    assert rows["endurance_time_s"].delta >= 0
+    for r in rows.values():
+        assert r.design is not None and r.calibrated is not None, r.key
+
+
+def test_deltas_are_calibrated_minus_design(rows):
+    for r in rows.values():
+        assert r.delta == pytest.approx(r.calibrated - r.design)
+        assert r.delta_pct == pytest.approx(100 * (r.calibrated - r.design) / r.design)
+
+
+def test_peak_tire_torque_follows_kt_times_current(rows, design, weak):
+    """At the launch the rear tires are motor-limited: T = Kt I gear eta (design has more)."""
+    ax_d, ax_w = design.rear, weak.rear
+    t_d = ax_d.motor.kt_nm_per_a * ax_d.motor.phase_current_limit_a * ax_d.gear_ratio \
+        * ax_d.transmission_efficiency
+    t_w = ax_w.motor.kt_nm_per_a * ax_w.motor.phase_current_limit_a * ax_w.gear_ratio \
+        * ax_w.transmission_efficiency
+    assert rows["accel_peak_tire_torque_nm"].calibrated == pytest.approx(t_w, rel=0.02)
+    assert rows["accel_peak_tire_torque_nm"].design <= t_d * 1.001
+
+
+def test_missing_events_give_none_and_no_effect_line(tmp_path, design, weak, track):
+    write_summaries(tmp_path, "d", {"design": design, "calibrated": weak}, track,
+                    events=("accel",))
+    rows = {r.key: r for r in reality_table(load_summaries(tmp_path, "d"))}
+    assert rows["autocross_time_s"].design is None and rows["autocross_time_s"].delta is None
+    text = effects_text(list(rows.values()))
+    assert any(t.startswith("Accel time (75 m) increased by") for t in text)
+    assert not any("Autocross" in t for t in text)
