@@ -98,7 +98,7 @@ def test_reused_endurance_profiles_change_little():
     """Reusing a flying lap's profile while the OCV stays within 1 V (the default) moves the
     result by far less than the effects the pipeline reports; the energy pass stays exact."""
     from models.solvers.lap import LapSettings
-    car = load_vehicle("wr217e", ["power_limit.software_limit_w=40000"])
+    car = load_vehicle("wr217e", ["power_limit.software_limit_w=40000", "accumulator.initial_soc=0.7"])
     track = load_track("fsae_autocross")
     exact = run_laps(car, track, n_laps=6, settings=LapSettings(profile_ocv_tol_v=0.0))
     reuse = run_laps(car, track, n_laps=6)
