@@ -124,5 +124,57 @@ def accel_metrics(vehicle: Vehicle, distance_m: float = 75.0, dt_s: float = 1e-3
     }
 
 
+_TRACKS: dict[tuple[str, float], object] = {}
+
+
+def _lap_metrics(vehicle: Vehicle, default_track: str, laps=1, standing_start: bool = True,
+                 distance_km: float | None = None, software_limit_w: float | None = None,
+                 track: str | None = None, ds_m: float = 0.5, model: str = "two_track",
+                 kind: str = "lap") -> dict:
+    """Lap events through ``models.solvers.lap.run_laps`` (settings as in conf/event/*.yaml).
+    Metrics: time_s, best_lap_s, energy_terminal_wh, energy_cells_wh, peak_terminal_power_kw,
+    soc_end, pack_runs_out (1/0)."""
+    from models.params import replace_path
+    from models.solvers.lap import LapSettings, run_laps
+    from models.track import load_track
+
+    key = (track or default_track, float(ds_m))
+    if key not in _TRACKS:
+        _TRACKS[key] = load_track(key[0], ds_m=key[1])
+    tr = _TRACKS[key]
+    if software_limit_w is not None:
+        vehicle = replace_path(vehicle, "power_limit.software_limit_w", float(software_limit_w))
+    n = laps if laps is not None else max(1, round(float(distance_km) * 1000.0 / tr.length_m))
+    res = run_laps(vehicle, tr, n_laps=int(n) if tr.closed else 1,
+                   standing_start=bool(standing_start), settings=LapSettings(model=model))
+    elec = res.has_electrical
+    return {
+        "time_s": res.time_s,
+        "best_lap_s": float(min(res.lap_times_s)),
+        "energy_terminal_wh": float(sum(res.lap_energy_terminal_wh)) if elec else math.nan,
+        "energy_cells_wh": float(sum(res.lap_energy_cells_wh)) if elec else math.nan,
+        "peak_terminal_power_kw": float(res["p_terminal_w"].max() / 1e3) if elec else math.nan,
+        "soc_end": res.soc_end if elec else math.nan,
+        "pack_runs_out": float(bool(res.warnings)),
+    }
+
+
+@register_event("skidpad")
+def skidpad_metrics(vehicle: Vehicle, default_track: str = "skidpad", **settings) -> dict:
+    return _lap_metrics(vehicle, default_track, **{"standing_start": False, **settings})
+
+
+@register_event("autocross")
+def autocross_metrics(vehicle: Vehicle, default_track: str = "fsae_autocross", **settings) -> dict:
+    return _lap_metrics(vehicle, default_track, **settings)
+
+
+@register_event("endurance")
+def endurance_metrics(vehicle: Vehicle, default_track: str = "fsae_autocross", **settings) -> dict:
+    settings.setdefault("laps", None)
+    settings.setdefault("distance_km", 22.0)
+    return _lap_metrics(vehicle, default_track, **settings)
+
+
 __all__ = ["Event", "EVENTS", "register_event", "make_event", "event_from_config",
-           "accel_metrics"]
+           "accel_metrics", "autocross_metrics", "endurance_metrics", "skidpad_metrics"]
