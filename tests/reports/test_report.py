@@ -1,0 +1,174 @@
+"""The test-day report from small fixture data made with the simulator."""
+from __future__ import annotations
+
+import json
+import re
+
+import duckdb
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipelines.ingest.catalog import DDL
+from pipelines.ingest.store import write_run
+from reports.lost_torque import motor_envelope_nm
+from reports.testday_report import build_report
+from tests.reports.conftest import grip_scaled, lap_log, write_summaries
+
+DAY = "fixture_day"
+HOSTILE = "<script>alert('x')</script>"
+HOSTILE_CHANNEL = "<img src=x onerror=alert(1)>"
+TRUE_GRIP = 0.95
+
+
+def _dyno_frame(motor, n=3000, v_dc=118.0, seed=0):
+    rng = np.random.default_rng(seed)
+    rpm = rng.uniform(0, 0.9 * motor.max_speed_rpm, n)
+    torque = motor_envelope_nm(motor, rpm, v_dc) * np.where(rng.uniform(size=n) < 0.4, 1.0,
+                                                             rng.uniform(0.1, 1.0, n))
+    return pd.DataFrame({"time_s": np.arange(n) * 0.01, "motor_speed_rpm": rpm,
+                         "shaft_torque_nm": torque, "phase_current_a": torque / motor.kt_nm_per_a,
+                         "dc_voltage_v": np.full(n, v_dc)})
+
+
+def make_day(root, design, weak, track, with_catalog=True, with_sim=True):
+    """processed/, catalog.duckdb, calibrated/, sim/ of one small test day under root."""
+    attrs = {"testday": DAY, "date": "2026-06-14", "venue": "fixture", "vehicle": "wr217e",
+             "notes": HOSTILE}
+    df, laps = lap_log(grip_scaled(weak, TRUE_GRIP), track)
+    df[HOSTILE_CHANNEL] = 1.0
+    processed = root / "processed"
+    write_run(processed / DAY / "session.parquet", df,
+              {"run": "session", "kind": "track", "session": "endurance", "laps": laps,
+               "testday": DAY, "testday_attributes": attrs}, {"time_s": "s"})
+    write_run(processed / DAY / "dyno_rear.parquet", _dyno_frame(weak.rear.motor),
+              {"run": "dyno_rear", "kind": "dyno", "motor": "rear", "measured_at": "shaft",
+               "testday": DAY, "testday_attributes": attrs, "laps": []}, {"time_s": "s"})
+    catalog = root / "catalog.duckdb"
+    if with_catalog:
+        con = duckdb.connect(str(catalog))
+        for ddl in DDL:
+            con.execute(ddl)
+        con.execute("INSERT INTO testdays (testday, date, venue, vehicle, notes) VALUES "
+                    "(?, ?, ?, ?, ?)", [DAY, "2026-06-14", "fixture", "wr217e", HOSTILE])
+        con.execute("INSERT INTO runs (testday, run, kind, n_samples) VALUES (?, ?, ?, ?)",
+                    [DAY, "session", "track", len(df)])
+        con.execute('INSERT INTO problems (testday, run, file, channel, severity, code, message) '
+                    "VALUES (?, ?, ?, ?, ?, ?, ?)",
+                    [DAY, "session", "car/log.csv", HOSTILE_CHANNEL, "warning", "gap",
+                     f"gap in {HOSTILE}"])
+        con.execute("INSERT INTO channels (testday, run, channel, unit, canonical) VALUES "
+                    "(?, ?, ?, ?, ?)", [DAY, "session", HOSTILE_CHANNEL, "1", False])
+        con.close()
+    cal_dir = root / "calibrated" / DAY
+    (cal_dir / "fits").mkdir(parents=True)
+    cal = {"test_day": DAY, "design_vehicle": "wr217e",
+           "overrides": {"rear.motor.kt_nm_per_a": weak.rear.motor.kt_nm_per_a},
+           "fits": {"rear.motor.kt_nm_per_a": {"value": weak.rear.motor.kt_nm_per_a,
+                                               "unit": "Nm/A", "ci": [0.174, 0.176],
+                                               "std_error": 5e-4, "residual_rms": 0.1,
+                                               "n_samples": 1000, "status": "ok", "reason": "",
+                                               "method": "Huber", "applied": True},
+                    "rear.motor.phase_resistance_ohm": {
+                        "value": 0.02, "unit": "ohm", "ci": [0.01, 0.03], "std_error": 0.005,
+                        "residual_rms": 50.0, "n_samples": 10, "status": "not_identifiable",
+                        "reason": f"residual structure {HOSTILE}", "method": "m",
+                        "applied": False},
+                    HOSTILE: {"value": None, "status": "not_observed", "reason": "no data"}},
+           "comparisons": {"a vs b": {"a": "x", "b": "y", "difference": 0.1, "std_error": 0.01,
+                                      "z": 10.0, "agree": False, "reason": HOSTILE}},
+           "data_sha256": {"session": "abc"}}
+    (cal_dir / "calibration.json").write_text(json.dumps(cal))
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(2, 2))
+    ax.plot([0, 1], [0, 1])
+    fig.savefig(cal_dir / "fits" / "rear.motor.kt_nm_per_a.png")
+    plt.close(fig)
+    if with_sim:
+        write_summaries(root / "sim", DAY, {"design": design, "calibrated": weak}, track)
+    return dict(processed_root=processed, catalog_path=catalog,
+                calibrated_root=root / "calibrated", sim_root=root / "sim",
+                out_root=root / "reports")
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory, design, weak, track):
+    root = tmp_path_factory.mktemp("day")
+    paths = make_day(root, design, weak, track)
+    metrics = build_report(DAY, design=design, calibrated=weak, **paths)
+    return root, paths, metrics
+
+
+def test_report_files_and_metrics(built):
+    root, paths, metrics = built
+    out = paths["out_root"] / DAY
+    assert metrics["missing"] == {}
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["reality"]["accel_time_s"]["delta_pct"] > 0
+    assert m["reality"]["accel_peak_tire_torque_nm"]["delta"] < 0
+    band = m["lap_band"]
+    assert band["n_laps"] == 5 and band["k_sigma"] == 2.0
+    assert band["rms_error_mps_after"] < band["rms_error_mps_before"]
+    assert band["inside_share_after"] >= band["inside_share_before"]
+    assert band["tuned_scales"]["grip_scale"] == pytest.approx(TRUE_GRIP, abs=0.03)
+    assert m["fits"]["rear.motor.kt_nm_per_a"]["value"] == pytest.approx(0.175)
+    assert m["lost_torque"]["rear_shaft"]["lost_pct"] > 30
+    assert m["ingest"]["problems"] == {"warning": 1}
+
+
+def test_velocity_csv_for_dvc_plots(built):
+    _, paths, _ = built
+    v = pd.read_csv(paths["out_root"] / DAY / "velocity.csv")
+    assert list(v.columns) == ["distance_m", "mean_mps", "lower_mps", "upper_mps", "sim_mps",
+                               "sim_untuned_mps"]
+    assert (v.lower_mps <= v.mean_mps + 1e-9).all() and (v.mean_mps <= v.upper_mps + 1e-9).all()
+    assert v.distance_m.is_monotonic_increasing and v.distance_m.iloc[0] == 0.0
+
+
+def test_html_is_self_contained_and_escaped(built):
+    _, paths, _ = built
+    doc = (paths["out_root"] / DAY / "index.html").read_text()
+    assert "<script" not in doc.lower()
+    assert "<img src=x" not in doc
+    assert "&lt;script&gt;alert(&#x27;x&#x27;)&lt;/script&gt;" in doc  # notes, problem, reason
+    assert "&lt;img src=x onerror=alert(1)&gt;" in doc                 # channel name
+    assert "not_identifiable" in doc and "residual structure" in doc
+    imgs = re.findall(r'<img [^>]*src="([^"]+)"', doc)
+    assert len(imgs) >= 3 and all(s.startswith("data:image/png;base64,") for s in imgs)
+    assert "http://" not in doc and "https://" not in doc
+    for title in ("Reality vs expectation", "Lost torque", "Track data", "Calibration fits",
+                  "Comparisons", "Ingest"):
+        assert title in doc
+
+
+def test_missing_inputs_are_reported_not_hidden(tmp_path, design, weak, track):
+    paths = make_day(tmp_path, design, weak, track, with_catalog=False, with_sim=False)
+    metrics = build_report(DAY, design=design, calibrated=weak, **paths)
+    assert set(metrics["missing"]) == {"reality", "ingest"}
+    doc = (paths["out_root"] / DAY / "index.html").read_text()
+    assert doc.count('class="missing"') >= 2
+    assert "&lt;script&gt;" in doc  # notes from the run metadata when there is no catalog
+    assert "lap_band" in metrics
+
+
+def test_bad_testday_id(tmp_path):
+    with pytest.raises(ValueError, match="test day id"):
+        build_report("../etc", processed_root=tmp_path, catalog_path=tmp_path / "c",
+                     calibrated_root=tmp_path, sim_root=tmp_path, out_root=tmp_path)
+
+
+def test_cli(tmp_path, design, weak, track, capsys):
+    from pipelines.report import main, session_power_limit_w
+    paths = make_day(tmp_path, design, weak, track)
+    assert session_power_limit_w(paths["processed_root"], DAY) == 40_000.0
+    rc = main(["--testday", DAY, "--processed", str(paths["processed_root"]),
+               "--catalog", str(paths["catalog_path"]),
+               "--calibrated", str(paths["calibrated_root"]), "--sim", str(paths["sim_root"]),
+               "--out", str(paths["out_root"]), "--max-lap-solves", "10"])
+    assert rc == 0
+    assert (paths["out_root"] / DAY / "index.html").is_file()
+    m = json.loads((paths["out_root"] / DAY / "metrics.json").read_text())
+    assert m["lap_band"]["lap_solves"] <= 10
+    assert "report:" in capsys.readouterr().out
