@@ -117,10 +117,22 @@ def run_calibration(testday: str, design_name: str | None, processed_root: Path,
             except Exception as exc:  # a diagnostic plot must never lose the fit itself
                 log.warning("no diagnostic plot for %s: %s", key, exc)
     overrides = dict(report.update.overrides)
+    fit_records = _jsonable(report.update.provenance)
+    for axle in ("front", "rear"):
+        # The back-EMF constant is not fitted. The simulator defaults ke to Kt, so a fitted Kt
+        # would silently move the back-EMF speed limit: keep the design value, explicitly.
+        a = getattr(design, axle)
+        key = f"{axle}.motor.ke_v_per_radps"
+        if a.motor is not None and key not in overrides:
+            overrides[key] = a.motor.ke
+            fit_records[key] = {"status": "not_observed", "value": a.motor.ke,
+                                "reason": "back-EMF constant not fitted from these logs; the "
+                                          "design value is kept explicitly (ke = design Kt) so "
+                                          "the fitted Kt does not move the back-EMF speed limit"}
     calibrated = replace_paths(design, {**overrides,
                                         "name": f"{design.name}_calibrated_{testday}"})
     provenance = {"test_day": testday, "design_vehicle": design.name, "data_sha256": hashes,
-                  "fits": _jsonable(report.update.provenance)}
+                  "fits": fit_records}
     doc = vehicle_to_dict(calibrated)
     doc["provenance"] = provenance
     conf_dir.mkdir(parents=True, exist_ok=True)
@@ -131,7 +143,7 @@ def run_calibration(testday: str, design_name: str | None, processed_root: Path,
     summary = {
         "test_day": testday, "design_vehicle": design.name,
         "overrides": _jsonable(overrides),
-        "fits": _jsonable(report.update.provenance),
+        "fits": fit_records,
         "comparisons": {k: _jsonable(getattr(v, "__dict__", str(v)))
                         for k, v in report.comparisons.items()},
         "data_sha256": hashes,
