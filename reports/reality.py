@@ -3,7 +3,9 @@ through the same events, side by side with absolute and relative deltas.
 
 Inputs are the simulate stage's ``<sim_root>/<testday>/sim/<design|calibrated>/<event>/summary.json``.
 Peak tire torque is ``F_x · r_tire`` at each tire (``peak_tire_torque_nm``); the table shows the
-largest of the four, the guide's "peak tire torque".
+largest of the four, the guide's "peak tire torque". ``guide_pct`` is the guide's WR-217e
+finding for comparison (accel +40 %, tire torque −50 %, autocross +5 %, peak electrical power
+80 → 65 kW, endurance energy "negligible change" taken as 0 %).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ class Metric:
     unit: str
     event: str
     get: Callable[[dict], float | None]
+    guide_pct: float | None = None  # the guide's WR-217e finding, % change (None: not given)
 
 
 @dataclass(frozen=True)
@@ -36,6 +39,7 @@ class Row:
     calibrated: float | None
     delta: float | None          # calibrated - design, in unit
     delta_pct: float | None      # 100 * delta / design
+    guide_pct: float | None = None
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -55,17 +59,17 @@ def _field(name: str) -> Callable[[dict], float | None]:
 
 
 METRICS = (
-    Metric("accel_time_s", "Accel time (75 m)", "s", "accel", _field("time_s")),
+    Metric("accel_time_s", "Accel time (75 m)", "s", "accel", _field("time_s"), 40.0),
     Metric("accel_peak_tire_torque_nm", "Peak tire torque (accel, any tire)", "N·m", "accel",
-           _tire_max),
+           _tire_max, -50.0),
     Metric("accel_peak_elec_power_kw", "Peak electrical power (accel)", "kW", "accel",
-           _field("peak_elec_power_kw")),
-    Metric("autocross_time_s", "Autocross time", "s", "autocross", _field("time_s")),
+           _field("peak_elec_power_kw"), 100.0 * (65.0 - 80.0) / 80.0),
+    Metric("autocross_time_s", "Autocross time", "s", "autocross", _field("time_s"), 5.0),
     Metric("autocross_peak_elec_power_kw", "Peak electrical power (autocross)", "kW", "autocross",
-           _field("peak_elec_power_kw")),
+           _field("peak_elec_power_kw"), 100.0 * (65.0 - 80.0) / 80.0),
     Metric("endurance_time_s", "Endurance time", "s", "endurance", _field("time_s")),
     Metric("endurance_energy_kwh", "Endurance energy at the terminals", "kWh", "endurance",
-           _field("energy_terminal_kwh")),
+           _field("energy_terminal_kwh"), 0.0),
     Metric("endurance_mean_elec_power_kw", "Endurance mean electrical power", "kW", "endurance",
            _field("mean_elec_power_kw")),
 )
@@ -97,7 +101,7 @@ def reality_table(summaries: dict[str, dict[str, dict]], metrics=METRICS) -> lis
         d, c = vals
         delta = c - d if d is not None and c is not None else None
         pct = 100.0 * delta / d if delta is not None and d not in (0, 0.0) else None
-        rows.append(Row(m.key, m.label, m.unit, m.event, d, c, delta, pct))
+        rows.append(Row(m.key, m.label, m.unit, m.event, d, c, delta, pct, m.guide_pct))
     return rows
 
 

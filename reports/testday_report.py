@@ -182,9 +182,10 @@ def section_reality(inp: ReportInputs, summaries: dict) -> tuple[str, dict]:
         raise MissingInput(f"no simulate outputs under {Path(inp.sim_root) / inp.testday / 'sim'}")
     rows = reality.reality_table(summaries)
     tab = _table(["metric", "event", "unit", "design (expectation)", "calibrated (reality)",
-                  "Δ", "Δ %"],
+                  "Δ", "Δ %", "guide's WR-217e Δ %"],
                  [[r.label, r.event, r.unit, r.design, r.calibrated, r.delta,
-                   None if r.delta_pct is None else round(r.delta_pct, 2)] for r in rows])
+                   None if r.delta_pct is None else round(r.delta_pct, 2),
+                   None if r.guide_pct is None else round(r.guide_pct, 1)] for r in rows])
     effects = "".join(f"<li>{_e(t)}</li>" for t in reality.effects_text(rows))
     missing = [f"{k}/{ev}" for k in reality.KINDS for ev in reality.EVENTS
                if ev not in summaries.get(k, {})]
