@@ -62,6 +62,7 @@ class SizingResult:
     evaluations: pd.DataFrame  # every simulated pack
     reason: str = ""
     settings: dict = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)  # e.g. the answer sits on a range edge
 
     @property
     def feasible(self) -> bool:
@@ -244,11 +245,13 @@ class PackSizer:
 
     # -- the search -------------------------------------------------------------------------------
     def size(self, series: Sequence[int], parallel: tuple[int, int], method: str = "fixed_point",
-             r_guess_ohm: float | None = None) -> SizingResult:
+             r_guess_ohm: float | None = None, max_time_s: float | None = None) -> SizingResult:
         """Smallest pack over Ns in ``series`` and Np in [parallel[0], parallel[1]].
 
         r_guess_ohm: the first resistance guess of the fixed point (default: the car's own
-        pack); later Ns start from the previous Ns's converged energy."""
+        pack); later Ns start from the previous Ns's converged energy. max_time_s: only packs
+        whose endurance takes at most this long [s] may be chosen (a low-voltage pack saves cells
+        by hitting the motors' back-EMF limit earlier, i.e. by driving slower)."""
         series = sorted({int(x) for x in series})
         np_lo, np_hi = int(parallel[0]), int(parallel[1])
         if not series or series[0] < 1 or np_lo < 1 or np_hi < np_lo:
@@ -285,7 +288,15 @@ class PackSizer:
                     "series": series, "parallel": [np_lo, np_hi], "method": method,
                     "cell_usable_wh": self.cell_usable_wh, "r_guess_ohm": r_guess,
                     "cell_mass_kg": self.cell_mass_kg, "mass_follows_pack": self.mass_follows_pack}
+        settings["max_time_s"] = max_time_s
         ok = cands[cands["finishes"].astype(bool)] if len(cands) else cands
+        if max_time_s is not None and len(ok):
+            cands["within_time"] = cands["finishes"].astype(bool) & (cands["time_s"] <= max_time_s)
+            if not cands["within_time"].any():
+                reason = (f"packs finish, but none within max_time_s = {max_time_s:g} s (fastest "
+                          f"{ok['time_s'].min():.1f} s)")
+                return SizingResult(None, cands, iters, evals, reason, settings)
+            ok = cands[cands["within_time"]]
         if len(ok) == 0:
             reasons = sorted(set(cands["reason"]))
             reason = (f"no pack with series in [{series[0]}, {series[-1]}] and parallel in "
@@ -296,7 +307,13 @@ class PackSizer:
         best = ok.sort_values(["cells", "time_s"], kind="stable").iloc[0].to_dict()
         best = {k: (int(v) if k in ("cells_series", "cells_parallel", "cells") else v)
                 for k, v in best.items()}
-        return SizingResult(best, cands, iters, evals, "", settings)
+        notes = []
+        if best["cells_parallel"] == np_hi:
+            notes.append(f"the chosen Np = {np_hi} is the top of the parallel range")
+        if best["cells_series"] in (series[0], series[-1]) and len(series) > 1:
+            notes.append(f"the chosen Ns = {best['cells_series']} is an end of the series range: "
+                         "a wider range may hold a smaller pack")
+        return SizingResult(best, cands, iters, evals, "", settings, notes)
 
     def _why_none(self, ns: int, np_hi: int) -> str:
         if self.np_min_for_power(ns) > np_hi:
@@ -374,11 +391,12 @@ def study_from_config(study_cfg: Mapping, vehicle: Vehicle, model: str = "two_tr
     result = sizer.size(range(int(ser["start"]), int(ser["stop"]) + 1),
                         (int(par["start"]), int(par["stop"])),
                         method=str(study_cfg.get("method", "fixed_point")),
-                        r_guess_ohm=study_cfg.get("r_guess_ohm"))
+                        r_guess_ohm=study_cfg.get("r_guess_ohm"),
+                        max_time_s=study_cfg.get("max_time_s"))
     if figure_dir is not None and len(result.evaluations):
         pack_sizing_figure(result, Path(figure_dir) / "pack_sizing.png")
     summary = {"feasible": result.feasible, "best": result.best, "reason": result.reason,
-               "simulations": result.simulations, **result.settings}
+               "notes": result.notes, "simulations": result.simulations, **result.settings}
     return {"pack_candidates": result.candidates, "pack_iterations": result.iterations,
             "pack_evaluations": result.evaluations}, summary
 
