@@ -66,6 +66,32 @@ stages:
       outs:
         - outputs/${item}/sim
 
+  report:
+    foreach: ${testdays}
+    do:
+      cmd: lapcal-report --testday ${item}
+      deps:
+        - data/processed
+        - data/catalog.duckdb
+        - data/calibrated/${item}
+        - conf/vehicle/calibrated/${item}.yaml
+        - outputs/${item}/sim
+        - reports/reality.py
+        - reports/lost_torque.py
+        - reports/lap_band.py
+        - reports/testday_report.py
+        - pipelines/report.py
+        - models
+      outs:
+        - reports/${item}/index.html
+      metrics:
+        - reports/${item}/metrics.json:
+            cache: false
+      plots:
+        - reports/${item}/velocity.csv:
+            x: distance_m
+            cache: false
+
   accel:
     foreach: [wr217e, traction_limit, traction_limit_80kw]
     do:
