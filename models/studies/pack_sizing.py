@@ -348,18 +348,25 @@ def pack_sizing_figure(result: SizingResult, path) -> object:
         for r in c.itertuples():
             ax.annotate(f"{int(r.cells_parallel)}p", (r.cells_series, r.cells), ha="center",
                         va="bottom", fontsize=8)
+        ax.set_ylim(0.9 * c["cells"].min(), 1.04 * c["cells"].max())
+        axt = ax.twinx()
+        axt.plot(c["cells_series"], c["time_s"], "k.-", label="endurance time")
+        axt.set_ylabel("endurance time [s]")
+        axt.legend(loc="upper right", fontsize=8)
     if result.best is not None:
         ax.bar([result.best["cells_series"]], [result.best["cells"]], color="C3",
                label=f"chosen {result.best['cells_series']}s{result.best['cells_parallel']}p")
     ax.set_xlabel("cells in series Ns")
     ax.set_ylabel("cells in the smallest pack that finishes")
-    ax.legend(fontsize=8)
+    ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
     ev = result.evaluations
-    for k, (ns, g) in enumerate(ev.groupby("cells_series")):
+    groups = list(ev.groupby("cells_series"))
+    cmap = plt.get_cmap("viridis")
+    for k, (ns, g) in enumerate(groups):
         g = g.sort_values("cells_parallel")
-        ax2.plot(g["cells_parallel"], g["soc_end"], "o-", ms=3, color=f"C{k % 10}",
-                 label=f"{ns}s")
+        ax2.plot(g["cells_parallel"], g["soc_end"], "o-", ms=3,
+                 color=cmap(k / max(len(groups) - 1, 1)), label=f"{ns}s")
     ax2.axhline(result.settings["soc_target"], color="k", ls="--", lw=1, label="min_soc + margin")
     ax2.set_xlabel("cells in parallel Np")
     ax2.set_ylabel("SOC at the end of the endurance")
