@@ -292,11 +292,14 @@ def section_band(inp: ReportInputs, out: BandOutcome) -> tuple[str, dict]:
     return body, metrics
 
 
+VELOCITY_COLUMNS = ("distance_m", "mean_mps", "lower_mps", "upper_mps", "sim_mps",
+                    "sim_untuned_mps")
+
+
 def velocity_frame(out: BandOutcome) -> pd.DataFrame:
     b, t = out.band, out.tune
-    return pd.DataFrame({"distance_m": b.distance_m, "mean_mps": b.mean_mps,
-                         "lower_mps": b.lower_mps, "upper_mps": b.upper_mps,
-                         "sim_mps": t.sim_after_mps, "sim_untuned_mps": t.sim_before_mps})
+    cols = (b.distance_m, b.mean_mps, b.lower_mps, b.upper_mps, t.sim_after_mps, t.sim_before_mps)
+    return pd.DataFrame(dict(zip(VELOCITY_COLUMNS, cols)))
 
 
 def section_fits(inp: ReportInputs, cal: dict) -> tuple[str, dict]:
@@ -458,8 +461,8 @@ def build_report(testday: str, *, processed_root, catalog_path, calibrated_root,
     velocity_path = out_dir / "velocity.csv"
     if band_out:
         velocity_frame(band_out[0]).to_csv(velocity_path, index=False, float_format="%.5g")
-    elif velocity_path.exists():
-        velocity_path.unlink()  # a stale trace from an earlier run would be misleading
+    else:  # header only: the stage's declared output exists, and no stale trace survives
+        velocity_path.write_text(",".join(VELOCITY_COLUMNS) + "\n", encoding="utf-8")
 
     generated = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     toc = "".join(f'<li><a href="#s{i}">{_e(t)}</a></li>' for i, (t, _) in enumerate(sections))
@@ -474,7 +477,7 @@ def build_report(testday: str, *, processed_root, catalog_path, calibrated_root,
                                           encoding="utf-8")
     metrics["paths"] = {"html": str(out_dir / "index.html"),
                         "metrics": str(out_dir / "metrics.json"),
-                        "velocity": str(velocity_path) if band_out else None}
+                        "velocity": str(velocity_path)}
     return metrics
 
 

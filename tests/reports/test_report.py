@@ -153,6 +153,15 @@ def test_missing_inputs_are_reported_not_hidden(tmp_path, design, weak, track):
     assert "lap_band" in metrics
 
 
+def test_no_laps_leaves_a_header_only_velocity_csv(tmp_path, design, weak, track):
+    paths = make_day(tmp_path, design, weak, track)
+    (paths["processed_root"] / DAY / "session.parquet").unlink()
+    metrics = build_report(DAY, design=design, calibrated=weak, **paths)
+    assert "lap_band" in metrics["missing"] and "lap_band" not in metrics
+    v = pd.read_csv(paths["out_root"] / DAY / "velocity.csv")
+    assert v.empty and list(v.columns)[0] == "distance_m"
+
+
 def test_bad_testday_id(tmp_path):
     with pytest.raises(ValueError, match="test day id"):
         build_report("../etc", processed_root=tmp_path, catalog_path=tmp_path / "c",
