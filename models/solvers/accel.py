@@ -141,6 +141,18 @@ class AccelResult:
         return self.columns[key]
 
 
+def finish_crossing(trace: np.ndarray, distance_m: float, dt_s: float) -> tuple[float, float]:
+    """Time [s] and speed [m/s] at the finish line, interpolated linearly between the last two
+    rows of a kernel trace (its last row is the first at or past distance_m)."""
+    j = trace.shape[0] - 1
+    if j == 0:
+        return 0.0, 0.0
+    x0, x1 = trace[j - 1, 1], trace[j, 1]
+    frac = (distance_m - x0) / (x1 - x0)
+    return (float(trace[j - 1, 0] + frac * dt_s),
+            float(trace[j - 1, 2] + frac * (trace[j, 2] - trace[j - 1, 2])))
+
+
 def column_names() -> list[str]:
     names = list(SCALAR_COLUMNS)
     for block, _ in TIRE_BLOCKS:
@@ -169,13 +181,10 @@ def run_accel(vehicle: Vehicle, distance_m: float = 75.0, dt_s: float = 1e-3,
         raise SimulationError(
             f"vehicle {vehicle.name!r} covered only {x[-1]:.2f} m of {distance_m} m in "
             f"{max_time_s} s (speed {out[-1, 2]:.2f} m/s): check its powertrain and grip")
-    j = rows - 1  # first row at or past the finish
-    frac = (distance_m - x[j - 1]) / (x[j] - x[j - 1]) if j > 0 else 0.0
-    t_fin = out[j - 1, 0] + frac * dt_s if j > 0 else 0.0
-    v_fin = out[j - 1, 2] + frac * (out[j, 2] - out[j - 1, 2]) if j > 0 else 0.0
+    t_fin, v_fin = finish_crossing(out, distance_m, dt_s)
     cols = {name: out[:, c].copy() for c, name in enumerate(column_names())}
     return AccelResult(columns=cols, dt_s=dt_s, distance_m=distance_m, model=model,
-                       finish_time_s=float(t_fin), finish_speed_mps=float(v_fin),
+                       finish_time_s=t_fin, finish_speed_mps=v_fin,
                        nonconverged_steps=int(bad),
                        has_electrical=bool(p.has_acc and vehicle.has_motors))
 

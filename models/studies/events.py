@@ -16,7 +16,8 @@ import numpy as np
 
 from models.kernel import MODEL_CODES, pack
 from models.params import G_MPS2, Vehicle
-from models.solvers.accel import N_COLS, SimulationError, accel_kernel, column_names
+from models.solvers.accel import (N_COLS, SimulationError, accel_kernel, column_names,
+                                  finish_crossing)
 
 EventFn = Callable[..., dict]
 EVENTS: dict[str, EventFn] = {}
@@ -101,14 +102,7 @@ def accel_metrics(vehicle: Vehicle, distance_m: float = 75.0, dt_s: float = 1e-3
                 "peak_accel_g": math.nan, "peak_mech_power_kw": math.nan,
                 "peak_terminal_power_kw": math.nan, "energy_terminal_wh": math.nan,
                 "nonconverged_steps": float(bad), "failed": str(err)}
-    j = rows - 1
-    v = tr[:, _COL["speed_mps"]]
-    if j > 0:
-        frac = (distance_m - x[j - 1]) / (x[j] - x[j - 1])
-        t_fin = tr[j - 1, 0] + frac * dt_s
-        v_fin = v[j - 1] + frac * (v[j] - v[j - 1])
-    else:
-        t_fin = v_fin = 0.0
+    t_fin, v_fin = finish_crossing(tr, distance_m, dt_s)
     a = tr[:, _COL["accel_mps2"]]
     elec = bool(p.has_acc and vehicle.has_motors)
     p_term = tr[:, _COL["p_terminal_w"]]
