@@ -134,7 +134,17 @@ def band_score(band: SpeedBand, sim_speed_mps: np.ndarray) -> dict:
     inside = (v >= band.lower_mps) & (v <= band.upper_mps)
     err = v - band.mean_mps
     return {"inside_share": float(inside.mean()), "rms_error_mps": float(np.sqrt(np.mean(err ** 2))),
-            "mean_error_mps": float(err.mean()), "max_abs_error_mps": float(np.abs(err).max())}
+            "mean_error_mps": float(err.mean()), "max_abs_error_mps": float(np.abs(err).max()),
+            "lap_time_s": grid_lap_time_s(band.distance_m, v)}
+
+
+def grid_lap_time_s(distance_m: np.ndarray, speed_mps: np.ndarray) -> float:
+    """Lap time [s] of a closed-lap speed profile on a uniform grid: sum of ds / mean segment
+    speed, the last segment wrapping to the start."""
+    v = np.asarray(speed_mps, float)
+    ds = float(distance_m[1] - distance_m[0])
+    v_seg = 0.5 * (v + np.roll(v, -1))
+    return float(np.sum(ds / np.maximum(v_seg, 1e-6)))
 
 
 def track_from_laps(lapset: LapSet, ds_m: float = 0.5, name: str = "logged_mean_lap") -> Track:

@@ -260,12 +260,14 @@ def section_band(inp: ReportInputs, out: BandOutcome) -> tuple[str, dict]:
     b, t, ls = out.band, out.tune, out.lapset
     fig = lap_band.plot_band(b, ls, t.sim_before_mps, t.sim_after_mps,
                              title=f"{out.run}: {b.n_laps} flying laps")
-    scores = _table(["lap sim", "inside band [% of distance]", "RMS speed error [m/s]",
-                     "mean error [m/s]", "max |error| [m/s]"],
-                    [[name, 100 * s["inside_share"], s["rms_error_mps"], s["mean_error_mps"],
-                      s["max_abs_error_mps"]]
-                     for name, s in (("calibrated, untuned", t.score_before),
-                                     ("tuned to the mean lap", t.score_after))])
+    mean_lap_s = float(np.mean(ls.lap_times_s))
+    scores = _table(["lap", "inside band [% of distance]", "RMS speed error [m/s]",
+                     "mean error [m/s]", "max |error| [m/s]", "lap time [s]"],
+                    [["measured: mean of the flying laps", None, None, None, None, mean_lap_s]]
+                    + [[name, 100 * s["inside_share"], s["rms_error_mps"], s["mean_error_mps"],
+                        s["max_abs_error_mps"], s["lap_time_s"]]
+                       for name, s in (("lap sim, calibrated, untuned", t.score_before),
+                                       ("lap sim, tuned to the mean lap", t.score_after))])
     tuned = _table(["parameter", "scale", "std error (indicative)"],
                    [[k, v, t.scale_std_error.get(k)] for k, v in t.scales.items()])
     values = _table(["vehicle field", "calibrated", "tuned"],
@@ -288,6 +290,9 @@ def section_band(inp: ReportInputs, out: BandOutcome) -> tuple[str, dict]:
                "inside_share_after": t.score_after["inside_share"],
                "rms_error_mps_before": t.score_before["rms_error_mps"],
                "rms_error_mps_after": t.score_after["rms_error_mps"],
+               "mean_lap_time_s": mean_lap_s,
+               "sim_lap_time_s_before": t.score_before["lap_time_s"],
+               "sim_lap_time_s_after": t.score_after["lap_time_s"],
                "tuned_scales": t.scales, "tuned_values": t.values, "lap_solves": t.lap_solves}
     return body, metrics
 

@@ -74,6 +74,12 @@ def test_score_of_the_mean_is_perfect_and_of_an_offset_is_not(design, track):
         band_score(b, b.mean_mps[:-1])
 
 
+def test_grid_lap_time_of_constant_laps():
+    ls = laps_on_grid(*_constant_laps([10.0, 12.0, 14.0]))
+    b = speed_band(ls)
+    assert band_score(b, b.mean_mps)["lap_time_s"] == pytest.approx(400.0 / 12.0, rel=1e-3)
+
+
 def test_too_few_flying_laps_is_an_error(design, track):
     df, laps = lap_log(design, track, speed_factors=(1.0,))
     with pytest.raises(LapBandError, match="1 usable flying lap"):

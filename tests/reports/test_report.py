@@ -112,6 +112,8 @@ def test_report_files_and_metrics(built):
     assert band["n_laps"] == 5 and band["k_sigma"] == 2.0
     assert band["rms_error_mps_after"] < band["rms_error_mps_before"]
     assert band["inside_share_after"] >= band["inside_share_before"]
+    assert abs(band["sim_lap_time_s_after"] - band["mean_lap_time_s"]) < abs(
+        band["sim_lap_time_s_before"] - band["mean_lap_time_s"])
     assert band["tuned_scales"]["grip_scale"] == pytest.approx(TRUE_GRIP, abs=0.03)
     assert m["fits"]["rear.motor.kt_nm_per_a"]["value"] == pytest.approx(0.175)
     assert m["lost_torque"]["rear_shaft"]["lost_pct"] > 30
