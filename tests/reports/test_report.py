@@ -143,6 +143,31 @@ def test_html_is_self_contained_and_escaped(built):
     for title in ("Reality vs expectation", "Lost torque", "Track data", "Calibration fits",
                   "Comparisons", "Ingest"):
         assert title in doc
+    assert _unbalanced_tags(doc) == []
+
+
+def _unbalanced_tags(doc: str) -> list:
+    """Tags that close out of order or never close (void elements excepted)."""
+    from html.parser import HTMLParser
+
+    class Check(HTMLParser):
+        def __init__(self):
+            super().__init__()
+            self.stack, self.bad = [], []
+
+        def handle_starttag(self, tag, attrs):
+            if tag not in {"img", "meta", "br", "hr", "link"}:
+                self.stack.append(tag)
+
+        def handle_endtag(self, tag):
+            if self.stack and self.stack[-1] == tag:
+                self.stack.pop()
+            else:
+                self.bad.append(tag)
+
+    c = Check()
+    c.feed(doc)
+    return c.bad + c.stack
 
 
 def test_missing_inputs_are_reported_not_hidden(tmp_path, design, weak, track):
