@@ -4,16 +4,6 @@ from pipelines.config import load_vehicle
 
 
 @pytest.fixture(scope="session")
-def wr217e():
-    return load_vehicle("wr217e")
-
-
-@pytest.fixture(scope="session")
-def tl80():
-    return load_vehicle("traction_limit_80kw")
-
-
-@pytest.fixture(scope="session")
 def bare():
     """Point-mass Part A car: ideal AWD, no aero, constant mu."""
     return load_vehicle("traction_limit", ["c_df=0", "c_d=0", "load_sensitivity=0"])
