@@ -133,7 +133,8 @@ def band_score(band: SpeedBand, sim_speed_mps: np.ndarray) -> dict:
         raise ValueError(f"sim speed has shape {v.shape}, the band {band.mean_mps.shape}")
     inside = (v >= band.lower_mps) & (v <= band.upper_mps)
     err = v - band.mean_mps
-    return {"inside_share": float(inside.mean()), "rms_error_mps": float(np.sqrt(np.mean(err ** 2))),
+    return {"inside_share": float(inside.mean()),
+            "rms_error_mps": float(np.sqrt(np.mean(err ** 2))),
             "mean_error_mps": float(err.mean()), "max_abs_error_mps": float(np.abs(err).max()),
             "lap_time_s": grid_lap_time_s(band.distance_m, v)}
 
@@ -267,7 +268,8 @@ def tune_to_mean(vehicle: Vehicle, track: Track, band: SpeedBand, lap_length_m: 
     key = tuple(np.round(x, 12))
     r1 = cache.get(key)
     if r1 is None:
-        r1 = sim_speed_on_grid(tuned, track, band.distance_m, lap_length_m, settings) - band.mean_mps
+        r1 = (sim_speed_on_grid(tuned, track, band.distance_m, lap_length_m, settings)
+              - band.mean_mps)
         solves[0] += 1
     dof = max(r1.size - n_par, 1)
     se: dict[str, float | None] = {}

@@ -1,7 +1,8 @@
 """Reality vs expectation (guide, "Model Validation"): the design vehicle and the calibrated one
 through the same events, side by side with absolute and relative deltas.
 
-Inputs are the simulate stage's ``<sim_root>/<testday>/sim/<design|calibrated>/<event>/summary.json``.
+Inputs are the simulate stage's
+``<sim_root>/<testday>/sim/<design|calibrated>/<event>/summary.json``.
 Peak tire torque is ``F_x · r_tire`` at each tire (``peak_tire_torque_nm``); the table shows the
 largest of the four, the guide's "peak tire torque". ``guide_pct`` is the guide's WR-217e
 finding for comparison (accel +40 %, tire torque −50 %, autocross +5 %, peak electrical power
