@@ -36,7 +36,9 @@ stages:
   calibrate:
     foreach: ${testdays}
     do:
-      cmd: lapcal-calibrate testday=${item}
+      cmd: lapcal-calibrate testday=${item} params_file=params.yaml
+      params:
+        - calibration
       deps:
         - data/processed
         - calibration

@@ -4,6 +4,7 @@ vehicle: null                 # design vehicle (conf/vehicle/<name>); null: test
 processed_root: data/processed
 out_root: data/calibrated     # fits, diagnostics -> <out_root>/<testday>/
 calibrated_conf_dir: conf/vehicle/calibrated
+params_file: null             # the DVC stage passes params.yaml: its `calibration` knobs apply
 calibration:                  # keyword arguments per fit (calibration/calibrate.py)
   kt: {}
   current_limit: {}

@@ -152,12 +152,26 @@ def run_calibration(testday: str, design_name: str | None, processed_root: Path,
     return summary
 
 
+def fit_options(calibration_cfg: Any, params_file: str | None) -> dict:
+    """Keyword arguments per fit: the Hydra ``calibration`` node, with the non-null knobs of a
+    DVC params file's ``calibration`` section merged over it (what ``dvc exp run -S`` edits)."""
+    opts = OmegaConf.to_container(calibration_cfg, resolve=True) if calibration_cfg else {}
+    if params_file:
+        doc = yaml.safe_load(Path(params_file).read_text(encoding="utf-8")) or {}
+        for fit, knobs in (doc.get("calibration") or {}).items():
+            if not isinstance(knobs, dict):
+                raise ValueError(f"{params_file}: calibration.{fit}: expected a mapping of "
+                                 f"keyword arguments, got {knobs!r}")
+            opts.setdefault(fit, {}).update({k: v for k, v in knobs.items() if v is not None})
+    return opts
+
+
 @hydra.main(config_path=str(CONF_DIR), config_name="calibrate", version_base="1.3")
 def _app(cfg: DictConfig) -> None:
     try:
         summary = run_calibration(cfg.testday, cfg.vehicle, Path(cfg.processed_root),
                                   Path(cfg.out_root), Path(cfg.calibrated_conf_dir),
-                                  OmegaConf.to_container(cfg.calibration, resolve=True))
+                                  fit_options(cfg.calibration, cfg.get("params_file")))
     except (FileNotFoundError, ValueError, KeyError) as exc:
         print(f"lapcal-calibrate: error: {exc}", file=sys.stderr)
         sys.exit(2)
