@@ -35,6 +35,18 @@ def session_power_limit_w(processed_root: Path, testday: str) -> float | None:
     return None
 
 
+def _band_soc(text: str):
+    if text in ("vehicle", "logged"):
+        return text
+    try:
+        soc = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected vehicle, logged or a number 0..1")
+    if not 0.0 <= soc <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text!r}: SOC must be within 0..1")
+    return soc
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--testday", required=True)
@@ -47,6 +59,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--k-sigma", type=float, default=2.0, help="band half-width in σ")
     ap.add_argument("--band-power-limit-kw", type=float, default=None,
                     help="power limit of the band's lap sim (default: the session's event)")
+    ap.add_argument("--band-soc", default="vehicle", type=_band_soc,
+                    help="SOC of the band's lap sim: vehicle (its initial_soc), logged (mean BMS "
+                         "SOC of the flying laps) or a number 0..1")
     ap.add_argument("--max-lap-solves", type=int, default=60)
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
@@ -57,7 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         m = build_report(a.testday, processed_root=a.processed, catalog_path=a.catalog,
                          calibrated_root=a.calibrated, sim_root=a.sim, out_root=a.out,
-                         band_software_limit_w=limit_w, k_sigma=a.k_sigma,
+                         band_software_limit_w=limit_w, band_soc=a.band_soc,
+                         k_sigma=a.k_sigma,
                          max_lap_solves=a.max_lap_solves)
     except ValueError as exc:
         print(f"lapcal-report: error: {exc}", file=sys.stderr)

@@ -115,6 +115,19 @@ def laps_on_grid(df, laps_meta: list[dict], ds_m: float = 0.5, min_laps: int = 2
                   lap_lengths_m=[float(x) for x in lengths])
 
 
+def logged_mean_soc(df, laps_meta: list[dict]) -> float | None:
+    """Mean BMS state of charge (channel ``soc``) over the flying laps, None without it."""
+    if "soc" not in df.columns:
+        return None
+    t = df["time_s"].to_numpy(float)
+    sel = np.zeros(t.size, bool)
+    for lp in flying_laps(laps_meta):
+        sel |= (t >= float(lp["t_start_s"])) & (t <= float(lp["t_end_s"]))
+    soc = df["soc"].to_numpy(float)[sel]
+    soc = soc[np.isfinite(soc)]
+    return float(soc.mean()) if soc.size else None
+
+
 def speed_band(lapset: LapSet, k_sigma: float = 2.0) -> SpeedBand:
     """Pointwise mean ± k_sigma · sample std (ddof=1) of the lap speeds."""
     v = lapset.speed_mps

@@ -97,6 +97,7 @@ class ReportInputs:
     design: Vehicle | None = None
     calibrated: Vehicle | None = None
     band_software_limit_w: float | None = None  # the session's power limit for the band sim
+    band_soc: str | float = "vehicle"  # band sim's SOC: "vehicle" (its initial_soc), "logged"
     k_sigma: float = 2.0
     max_lap_solves: int = 60
     calibration: dict | None = field(default=None, repr=False)
@@ -228,6 +229,9 @@ class BandOutcome:
     lapset: lap_band.LapSet
     tune: lap_band.TuneResult
     run: str
+    soc_used: float | None = None
+    soc_logged: float | None = None
+    soc_source: str = "vehicle"
 
 
 def compute_band(inp: ReportInputs, calibrated: Vehicle) -> BandOutcome:
@@ -251,9 +255,20 @@ def compute_band(inp: ReportInputs, calibrated: Vehicle) -> BandOutcome:
     if inp.band_software_limit_w is not None:
         vehicle = replace_path(vehicle, "power_limit.software_limit_w",
                                float(inp.band_software_limit_w))
+    soc_logged = lap_band.logged_mean_soc(df, meta.get("laps") or [])
+    source = "vehicle"
+    if inp.band_soc == "logged":
+        if soc_logged is None:
+            raise MissingInput(f"run {run}: band_soc=logged but the run has no soc channel")
+        source, soc = "logged", soc_logged
+    elif inp.band_soc not in (None, "vehicle"):
+        source, soc = "given", float(inp.band_soc)
+    if source != "vehicle" and vehicle.accumulator is not None:
+        vehicle = replace_path(vehicle, "accumulator.initial_soc", min(max(soc, 0.0), 1.0))
+    soc_used = vehicle.accumulator.initial_soc if vehicle.accumulator is not None else None
     tune = lap_band.tune_to_mean(vehicle, track, band, lapset.lap_length_m,
                                  max_lap_solves=inp.max_lap_solves)
-    return BandOutcome(band, lapset, tune, run)
+    return BandOutcome(band, lapset, tune, run, soc_used, soc_logged, source)
 
 
 def section_band(inp: ReportInputs, out: BandOutcome) -> tuple[str, dict]:
@@ -279,7 +294,9 @@ def section_band(inp: ReportInputs, out: BandOutcome) -> tuple[str, dict]:
     text = (f"<p>Band: {_e(b.definition)}, on a {_e(f'{ls.lap_length_m / b.distance_m.size:.3g}')}"
             f" m grid; each lap's distance ∫v dt scaled to the mean lap length "
             f"{_e(f'{ls.lap_length_m:.1f}')} m. Out and in laps excluded. Lap sim: flying lap "
-            f"of the calibrated vehicle ({_e(limit)}) on the track built from the mean lap "
+            f"of the calibrated vehicle ({_e(limit)}, SOC {_num(out.soc_used, 3)} "
+            f"({_e(out.soc_source)}); logged mean SOC of the flying laps "
+            f"{_num(out.soc_logged, 3)}) on the track built from the mean lap "
             "(speed and yaw rate, closed). Tuning: bounded least squares on the speed error "
             f"({t.lap_solves} lap solves; {_e(t.status)})</p>")
     body = (f"{_fig(fig, 'lap speed band')}{text}{scores}<h3>Tuned parameters</h3>{tuned}"
@@ -290,7 +307,8 @@ def section_band(inp: ReportInputs, out: BandOutcome) -> tuple[str, dict]:
                "inside_share_after": t.score_after["inside_share"],
                "rms_error_mps_before": t.score_before["rms_error_mps"],
                "rms_error_mps_after": t.score_after["rms_error_mps"],
-               "mean_lap_time_s": mean_lap_s,
+               "mean_lap_time_s": mean_lap_s, "sim_soc": out.soc_used,
+               "logged_mean_soc": out.soc_logged,
                "sim_lap_time_s_before": t.score_before["lap_time_s"],
                "sim_lap_time_s_after": t.score_after["lap_time_s"],
                "tuned_scales": t.scales, "tuned_values": t.values, "lap_solves": t.lap_solves}
@@ -395,15 +413,15 @@ details{margin:.3em 0}h2{border-bottom:2px solid #ddd;padding-bottom:.2em}"""
 
 def build_report(testday: str, *, processed_root, catalog_path, calibrated_root, sim_root,
                  out_root, design: Vehicle | None = None, calibrated: Vehicle | None = None,
-                 band_software_limit_w: float | None = None, k_sigma: float = 2.0,
-                 max_lap_solves: int = 60) -> dict:
+                 band_software_limit_w: float | None = None, band_soc: str | float = "vehicle",
+                 k_sigma: float = 2.0, max_lap_solves: int = 60) -> dict:
     """Write ``<out_root>/<testday>/{index.html, metrics.json, velocity.csv}``; returns the
     metrics (with ``paths``)."""
     if not ID_RE.match(testday or ""):
         raise ValueError(f"test day id {testday!r} must match {ID_RE.pattern}")
     inp = ReportInputs(testday, Path(processed_root), Path(catalog_path), Path(calibrated_root),
                        Path(sim_root), Path(out_root), design, calibrated, band_software_limit_w,
-                       k_sigma, max_lap_solves)
+                       band_soc, k_sigma, max_lap_solves)
     out_dir = inp.out_root / testday
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics: dict = {"testday": testday, "missing": {}}

@@ -195,6 +195,23 @@ def test_bad_testday_id(tmp_path):
                      calibrated_root=tmp_path, sim_root=tmp_path, out_root=tmp_path)
 
 
+def test_band_soc_from_the_log(tmp_path, design, weak, track):
+    paths = make_day(tmp_path, design, weak, track)
+    run = paths["processed_root"] / DAY / "session.parquet"
+    df = pd.read_parquet(run)
+    df["soc"] = np.linspace(0.9, 0.3, len(df))
+    from pipelines.ingest.store import read_metadata
+    write_run(run, df, read_metadata(run), {})
+    laps = read_metadata(run)["laps"]
+    flying = (df.time_s >= laps[1]["t_start_s"]) & (df.time_s <= laps[-1]["t_end_s"])
+    m = build_report(DAY, design=design, calibrated=weak, band_soc="logged", **paths)
+    assert m["lap_band"]["logged_mean_soc"] == pytest.approx(df.soc[flying].mean(), rel=1e-3)
+    assert df.soc[flying].mean() < df.soc.mean() - 0.03  # the (first, slow) out lap is left out
+    assert m["lap_band"]["sim_soc"] == pytest.approx(m["lap_band"]["logged_mean_soc"])
+    m = build_report(DAY, design=design, calibrated=weak, band_soc=0.5, **paths)
+    assert m["lap_band"]["sim_soc"] == 0.5
+
+
 def test_cli(tmp_path, design, weak, track, capsys):
     from pipelines.report import main, session_power_limit_w
     paths = make_day(tmp_path, design, weak, track)
@@ -208,3 +225,5 @@ def test_cli(tmp_path, design, weak, track, capsys):
     m = json.loads((paths["out_root"] / DAY / "metrics.json").read_text())
     assert m["lap_band"]["lap_solves"] <= 10
     assert "report:" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["--testday", DAY, "--band-soc", "1.5"])
