@@ -261,6 +261,8 @@ class PackSizer:
             raise ValueError(f"method = {method!r}: expected fixed_point or bisect")
         acc = self.vehicle.accumulator
         r_guess = acc.resistance_ohm if r_guess_ohm is None else float(r_guess_ohm)
+        if not r_guess > 0:
+            raise ValueError(f"r_guess_ohm = {r_guess_ohm}: expected > 0")
         cand_rows, log = [], []
         e_prev = None
         for ns in series:
@@ -305,7 +307,8 @@ class PackSizer:
                       + "; ".join(reasons))
             return SizingResult(None, cands, iters, evals, reason, settings)
         best = ok.sort_values(["cells", "time_s"], kind="stable").iloc[0].to_dict()
-        best = {k: (int(v) if k in ("cells_series", "cells_parallel", "cells") else v)
+        best = {k: (int(v) if k in ("cells_series", "cells_parallel", "cells")
+                    else v.item() if isinstance(v, np.generic) else v)
                 for k, v in best.items()}
         notes = []
         if best["cells_parallel"] == np_hi:

@@ -65,6 +65,7 @@ def test_chosen_pack_finishes_with_margin_and_one_string_less_does_not(wr217e, t
     assert _soc_end(wr217e, track, ns, np_) >= target
     assert _soc_end(wr217e, track, ns, np_ - 1) < target
     assert res.best["cells"] == ns * np_ == min(res.candidates["cells"])
+    assert type(res.best["finishes"]) is bool and type(res.best["soc_end"]) is float
     assert res.best["cells_mass_kg"] == pytest.approx(ns * np_ * CELL_MASS_18650_KG)
     assert res.best["pack_resistance_ohm"] == pytest.approx(
         ns / np_ * wr217e.accumulator.cell_resistance_ohm)
@@ -152,6 +153,8 @@ def test_bad_settings(wr217e, track, short):
         sizer.size([30], (10, 5))
     with pytest.raises(ValueError, match="method"):
         sizer.size([30], (5, 10), method="newton")
+    with pytest.raises(ValueError, match="r_guess_ohm"):
+        sizer.size([30], (5, 10), r_guess_ohm=0.0)
     with pytest.raises(ValueError, match="electrical"):
         PackSizer(replace_paths(wr217e, {"power_limit.mode": "none"}), track, LIMIT_W)
 
