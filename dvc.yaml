@@ -78,6 +78,7 @@ stages:
         - data/calibrated/${item}
         - conf/vehicle/calibrated/${item}.yaml
         - outputs/${item}/sim
+        - conf/event
         - reports/reality.py
         - reports/lost_torque.py
         - reports/lap_band.py
@@ -92,6 +93,7 @@ stages:
       plots:
         - reports/${item}/velocity.csv:
             x: distance_m
+            y: [mean_mps, lower_mps, upper_mps, sim_mps]
             cache: false
 
   accel:

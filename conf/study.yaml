@@ -1,5 +1,6 @@
 # lapcal-study: `python -m pipelines.study study=<name> vehicle=<name> [overrides]`
 #   study: sensitivity | gear_sweep | architecture | awd_vs_rwd | goals | point
+#          | power_limit_sweep | pack_sizing (22 km endurance, lap solver)
 #          | optimise_gears (Optuna sweeper, run with -m)
 # Multirun:  python -m pipelines.study -m hydra/launcher=joblib study=point \
 #              vehicle.rear.gear_ratio=4.0,4.5,5.0

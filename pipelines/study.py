@@ -175,9 +175,24 @@ def _point(cfg, vehicle, event, cache, out, plots):
     return metrics
 
 
+def _endurance_study(module: str) -> Callable:
+    """Adaptor for the endurance studies whose module has ``study_from_config(study_cfg,
+    vehicle, model, figure_dir) -> (tables, summary)`` (they drive the lap solver themselves)."""
+    def run(cfg, vehicle, event, cache, out, plots):
+        from importlib import import_module
+        tables, summary = import_module(f"models.studies.{module}").study_from_config(
+            cfg.study, vehicle, model=cfg.model, figure_dir=out if plots else None)
+        for name, df in tables.items():
+            write_table(df, out, name)
+        return summary
+    return run
+
+
 STUDIES: dict[str, Callable] = {"sensitivity": _sensitivity, "gear_sweep": _gear_sweep,
                                 "architecture": _architecture, "awd_vs_rwd": _awd_vs_rwd,
-                                "goals": _goals, "point": _point}
+                                "goals": _goals, "point": _point,
+                                "power_limit_sweep": _endurance_study("power_limit_sweep"),
+                                "pack_sizing": _endurance_study("pack_sizing")}
 
 
 def run_study(cfg: DictConfig, out_dir: Path) -> dict:
