@@ -5,35 +5,25 @@
 
 from __future__ import annotations
 
-import platform
-import statistics
-import time
 
 import numpy as np
 
 from models.kernel import MODEL_CODES, pack
 from models.solvers.accel import N_COLS, accel_kernel, run_accel
+from timing import machine, time_call
 from pipelines.config import load_vehicle
 
 
-def _time(fn, repeat: int = 200) -> tuple[float, float]:
-    fn()
-    samples = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        samples.append(time.perf_counter() - t0)
-    return statistics.median(samples), min(samples)
 
 
 def main() -> None:
-    print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}")
+    print("machine: " + machine())
     for name in ("wr217e", "traction_limit_80kw"):
         v = load_vehicle(name)
         p = pack(v)
         out = np.empty((6000, N_COLS))
-        med, best = _time(lambda: run_accel(v))
-        kmed, kbest = _time(lambda: accel_kernel(p, MODEL_CODES["two_track"], 1e-3, 75.0, 1e-6, 50,
+        med, best = time_call(lambda: run_accel(v))
+        kmed, kbest = time_call(lambda: accel_kernel(p, MODEL_CODES["two_track"], 1e-3, 75.0, 1e-6, 50,
                                                  0.02, 20, out))
         steps = run_accel(v)["time_s"].size
         print(f"{name:22s} run_accel median {med * 1e3:6.2f} ms (best {best * 1e3:.2f}); "

@@ -12,10 +12,6 @@ Prints medians and best of N; asserts nothing. --quick: fewer repeats, no sizing
 from __future__ import annotations
 
 import argparse
-import os
-import platform
-import statistics
-import time
 
 import numpy as np
 
@@ -26,28 +22,11 @@ from models.studies.power_limit_sweep import Endurance, power_limit_sweep
 from models.track import load_track
 from pipelines.config import load_vehicle
 
-
-def _time(fn, repeat: int) -> tuple[float, float]:
-    """(median, best) wall time [s] of fn() over ``repeat`` calls after one warm-up call."""
-    fn()
-    samples = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        samples.append(time.perf_counter() - t0)
-    return statistics.median(samples), min(samples)
+from timing import machine, time_call
 
 
-def _machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return (f"machine: {cpu}, {os.cpu_count()} cores, load {load:.2f}, "
-            f"python {platform.python_version()}")
+
+
 
 
 def _line(label: str, med_s: float, best_s: float, n: int, target_s: float | None = None,
@@ -63,7 +42,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
-    print(_machine())
+    print("machine: " + machine())
     car = load_vehicle("wr217e")
     track = load_track("fsae_autocross", ds_m=0.5)
     print(f"track {track.name}: {track.length_m:.1f} m, {track.curvature_1pm.size} nodes "
@@ -71,17 +50,17 @@ def main() -> None:
     settings = LapSettings()
 
     n = 20 if args.quick else 100
-    med, best = _time(lambda: run_laps(car, track, n_laps=1, standing_start=True,
+    med, best = time_call(lambda: run_laps(car, track, n_laps=1, standing_start=True,
                                        settings=settings), n)
     _line("autocross lap (standing, electrical)", med, best, n, 5e-3)
-    med, best = _time(lambda: run_laps(car, track, n_laps=1, standing_start=False,
+    med, best = time_call(lambda: run_laps(car, track, n_laps=1, standing_start=False,
                                        settings=settings), n)
     _line("flying lap (electrical)", med, best, n)
 
     endu = replace_paths(car, {"power_limit.software_limit_w": 40e3})
     laps = Endurance().n_laps(track)
     n = 5 if args.quick else 20
-    med, best = _time(lambda: run_laps(endu, track, n_laps=laps, standing_start=True,
+    med, best = time_call(lambda: run_laps(endu, track, n_laps=laps, standing_start=True,
                                        settings=settings), n)
     res = run_laps(endu, track, n_laps=laps, standing_start=True, settings=settings)
     _line(f"endurance {laps} laps, 40 kW (electrical)", med, best, n, 50e-3,
@@ -90,7 +69,7 @@ def main() -> None:
 
     limits = np.arange(30e3, 80e3 + 1.0, 5e3)
     n = 1 if args.quick else 3
-    med, best = _time(lambda: power_limit_sweep(car, track, limits), n)
+    med, best = time_call(lambda: power_limit_sweep(car, track, limits), n)
     _line(f"power-limit sweep, {limits.size} endurances", med, best, n,
           extra=f"  [{1e3 * med / limits.size:.0f} ms/endurance]")
 
@@ -104,7 +83,7 @@ def main() -> None:
         sims.append(r.simulations)
 
     n = 3
-    med, best = _time(sizing, n)
+    med, best = time_call(sizing, n)
     _line("pack sizing 24-36 s x 12-30 p (fixed point)", med, best, n,
           extra=f"  [{sims[-1]} endurances, {1e3 * med / sims[-1]:.0f} ms each]")
 

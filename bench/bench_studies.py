@@ -8,42 +8,30 @@ Targets (issue 6): each <= 1 s on the 2-core machine. Prints figures; asserts no
 
 from __future__ import annotations
 
-import os
-import platform
-import statistics
-import time
 
 import numpy as np
 
 from models.studies import make_event, variables_from_config
 from models.studies.gear_sweep import gear_sweep
 from models.studies.sensitivity import sensitivity_table
+from timing import machine, time_call
 from pipelines.config import compose_config, load_vehicle
 
 
-def _time(fn, repeat: int) -> tuple[float, float]:
-    fn()  # warm-up
-    samples = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        samples.append(time.perf_counter() - t0)
-    return statistics.median(samples), min(samples)
 
 
 def main() -> None:
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"python {platform.python_version()}")
+    print("machine: " + machine())
     cfg = compose_config("study", ["study=sensitivity"])
     event = make_event("accel", **{k: v for k, v in cfg.event.items() if k != "name"})
     car = load_vehicle("wr217e")
     variables = variables_from_config(cfg.study.variables)
-    med, best = _time(lambda: sensitivity_table(car, variables, event), repeat=7)
+    med, best = time_call(lambda: sensitivity_table(car, variables, event), repeat=7)
     print(f"sensitivity report, {len(variables)} variables ({len(variables) + 1} runs): "
           f"median {med:.3f} s, best {best:.3f} s (target <= 1 s)")
     ratios = np.linspace(3.0, 6.0, 31)
     mus = [1.0, 1.2, 1.4, 1.6, 1.8]
-    med, best = _time(lambda: gear_sweep(car, "rear", ratios, mus, event), repeat=5)
+    med, best = time_call(lambda: gear_sweep(car, "rear", ratios, mus, event), repeat=5)
     n = len(ratios) * len(mus)
     print(f"rear gear sweep, {len(ratios)} ratios x {len(mus)} mu ({n} runs): median {med:.3f} s, "
           f"best {best:.3f} s, {1e3 * med / n:.2f} ms/run (target <= 1 s)")

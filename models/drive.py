@@ -15,8 +15,8 @@ from numba import njit
 
 from models.aero import downforce_n
 from models.bicycle import bicycle_loads
-from models.kernel import BICYCLE, PL_ELEC, PL_MECH, POINT_MASS
-from models.motor import dc_power_w, motor_loss_w, torque_limit_nm
+from models.kernel import BICYCLE, PL_MECH, POINT_MASS
+from models.motor import motor_loss_w, torque_limit_nm
 from models.point_mass import point_mass_loads
 from models.power_limit import mechanical_scale, quadratic_scale
 from models.two_track import longitudinal_capacity, two_track_loads

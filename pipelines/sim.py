@@ -13,7 +13,7 @@ from pathlib import Path
 import hydra
 import pandas as pd
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from models.events import accel_summary, lap_summary
 from models.solvers.lap import LapError, LapSettings, run_laps
