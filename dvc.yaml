@@ -93,7 +93,7 @@ stages:
       plots:
         - reports/${item}/velocity.csv:
             x: distance_m
-            y: [mean_mps, lower_mps, upper_mps, sim_mps]
+            y: mean_mps
             cache: false
 
   accel:
@@ -119,3 +119,10 @@ stages:
       metrics:
         - outputs/sim/accel/${item}/summary.json:
             cache: false
+
+plots:
+  # measured mean lap speed, its band and the tuned lap sim of the demo day (`dvc plots show`)
+  - demo velocity band:
+      x: distance_m
+      y:
+        reports/demo/velocity.csv: [mean_mps, lower_mps, upper_mps, sim_mps]
