@@ -40,7 +40,7 @@ stages:
       params:
         - calibration
       deps:
-        - data/processed
+        - data/processed/${item}
         - calibration
         - pipelines/calibrate.py
         - conf/calibrate.yaml
@@ -73,7 +73,7 @@ stages:
     do:
       cmd: lapcal-report --testday ${item}
       deps:
-        - data/processed
+        - data/processed/${item}
         - data/catalog.duckdb
         - data/calibrated/${item}
         - conf/vehicle/calibrated/${item}.yaml
