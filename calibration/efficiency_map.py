@@ -25,10 +25,9 @@ from scipy.interpolate import RegularGridInterpolator
 from scipy.ndimage import distance_transform_edt
 
 from calibration.results import FitResult, FitStatus, not_observed
-from calibration.runs import RPM_TO_RADPS, as_runs, column, require, steady_mask
+from calibration.runs import POWER_COLUMNS, as_runs, shaft_power_samples
 
-_COLS = ["time_s", "motor_speed_rpm", "shaft_torque_nm", "phase_current_a", "dc_voltage_v",
-         "dc_current_a"]
+_COLS = list(POWER_COLUMNS)
 
 
 @dataclass(frozen=True)
@@ -144,19 +143,15 @@ def fit_efficiency_map(runs: Any, *, torque_edges_nm: np.ndarray | None = None,
     n_rows = sum(len(r.data) for r in all_runs)
     ts, ws, pm, pd_, masks = [], [], [], [], []
     for run in all_runs:
-        df = run.data
-        n = len(df)
-        if run.measured_at != "shaft" or require(df, _COLS):
+        smp = shaft_power_samples(run, **steady_kw)
+        n = smp.n
+        if smp.steady is None:
             masks.append(np.zeros(n, bool))
             for lst in (ts, ws, pm, pd_):
                 lst.append(np.full(n, np.nan))
             continue
-        t = column(df, "time_s")
-        w = column(df, "motor_speed_rpm") * RPM_TO_RADPS
-        tq = column(df, "shaft_torque_nm")
-        p_dc = column(df, "dc_voltage_v") * column(df, "dc_current_a")
-        ok, _ = steady_mask(t, column(df, "phase_current_a"), w, **steady_kw)
-        ok &= (tq > 0) & (w > 0) & (p_dc > min_dc_power_w) & np.isfinite(tq * w * p_dc)
+        t, w, tq, p_dc = smp.time_s, smp.speed_radps, smp.torque_nm, smp.dc_power_w
+        ok = smp.steady & (tq > 0) & (w > 0) & (p_dc > min_dc_power_w) & np.isfinite(tq * w * p_dc)
         # bins are assigned on the 0.1 s moving median (binning on the noisy value itself would
         # put the high-noise samples of an operating point near an edge into the upper bin)
         k = max(1, int(round(0.1 / float(np.median(np.diff(t)))))) if n > 1 else 1

@@ -36,10 +36,9 @@ import numpy as np
 from calibration.identifiability import max_abs_correlation, worst_structure
 from calibration.results import FitResult, FitStatus, not_observed, t_interval
 from calibration.robust_regression import huber_regression
-from calibration.runs import RPM_TO_RADPS, as_runs, column, require, steady_mask
+from calibration.runs import POWER_COLUMNS, as_runs, shaft_power_samples
 
-_COLS = ["time_s", "motor_speed_rpm", "shaft_torque_nm", "phase_current_a", "dc_voltage_v",
-         "dc_current_a"]
+_COLS = list(POWER_COLUMNS)
 
 
 @dataclass(frozen=True)
@@ -74,20 +73,16 @@ def fit_motor_losses(runs: Any, *, ke_v_per_radps: float | None = None,
 
     ys, i2s, ws, pms, masks = [], [], [], [], []
     for run in all_runs:
-        df = run.data
-        n = len(df)
-        if run.measured_at != "shaft" or require(df, _COLS):
+        smp = shaft_power_samples(run, **steady_kw)
+        n = smp.n
+        if smp.steady is None:
             masks.append(np.zeros(n, bool))
             for lst in (ys, i2s, ws, pms):
                 lst.append(np.full(n, np.nan))
             continue
-        t = column(df, "time_s")
-        w = column(df, "motor_speed_rpm") * RPM_TO_RADPS
-        i = column(df, "phase_current_a")
-        p_mech = column(df, "shaft_torque_nm") * w
-        p_dc = column(df, "dc_voltage_v") * column(df, "dc_current_a")
-        ok, _ = steady_mask(t, i, w, **steady_kw)
-        ok &= (p_mech > min_mech_power_w) & np.isfinite(p_dc) & np.isfinite(p_mech)
+        w, i, p_dc = smp.speed_radps, smp.current_a, smp.dc_power_w
+        p_mech = smp.torque_nm * w
+        ok = smp.steady & (p_mech > min_mech_power_w) & np.isfinite(p_dc) & np.isfinite(p_mech)
         masks.append(ok); ys.append(p_dc - p_mech); i2s.append(i**2); ws.append(w)
         pms.append(p_mech)
     mask = np.concatenate(masks) if masks else np.zeros(0, bool)

@@ -181,3 +181,38 @@ def corner_view(df: pd.DataFrame, corner: str) -> pd.DataFrame:
         if name in df.columns:
             out[base] = df[name].to_numpy(float)
     return out
+
+
+POWER_COLUMNS = ("time_s", "motor_speed_rpm", "shaft_torque_nm", "phase_current_a",
+                 "dc_voltage_v", "dc_current_a")
+
+
+@dataclass(frozen=True)
+class ShaftPowerSamples:
+    """One shaft dyno run's samples for the power-balance fits (SI): time [s], motor speed
+    [rad/s], phase current [A], shaft torque [Nm], DC power V·I [W], and the steady mask of
+    ``steady_mask`` (``steady`` is None when the run cannot be used: measured at the wheel hub or
+    missing one of ``POWER_COLUMNS``)."""
+
+    n: int
+    time_s: np.ndarray | None = None
+    speed_radps: np.ndarray | None = None
+    current_a: np.ndarray | None = None
+    torque_nm: np.ndarray | None = None
+    dc_power_w: np.ndarray | None = None
+    steady: np.ndarray | None = None
+
+
+def shaft_power_samples(run: DynoRun, **steady_kw: Any) -> ShaftPowerSamples:
+    """Channels of a shaft run as the motor-loss and efficiency-map fits use them."""
+    df = run.data
+    if run.measured_at != "shaft" or require(df, POWER_COLUMNS):
+        return ShaftPowerSamples(n=len(df))
+    t = column(df, "time_s")
+    w = column(df, "motor_speed_rpm") * RPM_TO_RADPS
+    i = column(df, "phase_current_a")
+    ok, _ = steady_mask(t, i, w, **steady_kw)
+    return ShaftPowerSamples(n=len(df), time_s=t, speed_radps=w, current_a=i,
+                             torque_nm=column(df, "shaft_torque_nm"),
+                             dc_power_w=column(df, "dc_voltage_v") * column(df, "dc_current_a"),
+                             steady=ok)
