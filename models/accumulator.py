@@ -10,10 +10,10 @@ deliver at most OCV^2 / (4 R) (then V_term = OCV / 2).
 
 import math
 
-from numba import njit
+from models.jit import jit_inline
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def ocv_v(soc_knots, cell_ocv_knots, n_series, soc):
     """Pack open-circuit voltage [V] at state of charge soc (0..1, clipped)."""
     n = soc_knots.shape[0]
@@ -26,7 +26,7 @@ def ocv_v(soc_knots, cell_ocv_knots, n_series, soc):
     return n_series * cell_ocv_knots[n - 1]
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def current_for_power_a(ocv, r_ohm, p_term_w):
     """Pack current [A] (positive = discharge) that delivers terminal power p_term_w [W].
 
@@ -40,7 +40,7 @@ def current_for_power_a(ocv, r_ohm, p_term_w):
     return (ocv - math.sqrt(disc)) / (2.0 * r_ohm)
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def max_power_w(ocv, r_ohm):
     """Largest terminal power [W] the pack can deliver at this OCV."""
     return ocv * ocv / (4.0 * r_ohm)

@@ -5,12 +5,12 @@ Each axle load is carried by its two tires equally, so on a straight the bicycle
 model give the same answer (a test checks it); lateral load transfer is what Step 3 adds.
 """
 
-from numba import njit
+from models.jit import jit_inline
 
 from models.load_transfer import corner_loads
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def bicycle_loads(p, downforce_n, ax_mps2, out_fz):
     """Fill out_fz[4] [N] from longitudinal load transfer; return lifted-wheel count."""
     return corner_loads(p.mass_kg, p.cg_height_m, p.wheelbase_m, p.track_f_m, p.track_r_m, p.swd,

@@ -11,7 +11,7 @@ Work array ``w`` rows (each 4 tires fl, fr, rl, rr): see the constants below.
 
 import math
 
-from numba import njit
+from models.jit import jit_inline
 
 from models.aero import downforce_n
 from models.bicycle import bicycle_loads
@@ -26,7 +26,7 @@ N_WORK_ROWS = 11
 LIM_GRIP, LIM_MOTOR, LIM_POWER, LIM_UNDRIVEN = 0.0, 1.0, 2.0, 3.0
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def wheel_speed_mps(p, tire, speed_mps, kappa_1pm):
     """Ground speed of one tire's centre in a turn of curvature kappa (left positive)."""
     tw = p.track_f_m if tire < 2 else p.track_r_m
@@ -34,7 +34,7 @@ def wheel_speed_mps(p, tire, speed_mps, kappa_1pm):
     return speed_mps * (1.0 + side * kappa_1pm * 0.5 * tw)
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def motor_caps(p, speed_mps, kappa_1pm, v_dc, w):
     """Fill w[MOTOR] with the force [N] each tire's drive can deliver at this speed and DC
     voltage (inf for an ideal axle, 0 for an undriven one). Independent of load transfer, so
@@ -67,7 +67,7 @@ def motor_caps(p, speed_mps, kappa_1pm, v_dc, w):
                 w[MOTOR, j] = 0.5 * t * ratio
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def voltage_binds(p, speed_mps, kappa_1pm, v_dc):
     """True if some motor's back-EMF limit at DC voltage v_dc is below its current and power
     caps (then the tire forces depend on the voltage)."""
@@ -86,7 +86,7 @@ def voltage_binds(p, speed_mps, kappa_1pm, v_dc):
     return False
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def grip_capacity(p, model, speed_mps, ax_mps2, ay_mps2, w):
     """Normal loads w[FZ] of the chosen model (point mass, bicycle, two-track) and the
     longitudinal grip w[GRIP] each tire has left after the turn's lateral force w[FY]. Returns
@@ -102,7 +102,7 @@ def grip_capacity(p, model, speed_mps, ax_mps2, ay_mps2, w):
     return longitudinal_capacity(p, fz, ay_mps2, w[GRIP], w[FY])
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def tractive_forces(p, model, speed_mps, ax_mps2, ay_mps2, w):
     """Tire forces w[FX] = min(grip, drive) before any power limit, given the drive capacity
     already in w[MOTOR] (``motor_caps``). Returns the lateral utilisation (> 1: the turn cannot
@@ -142,7 +142,7 @@ def tractive_forces(p, model, speed_mps, ax_mps2, ay_mps2, w):
     return util
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def motor_states(p, speed_mps, kappa_1pm, w):
     """From the tire forces w[FX] fill motor speed, shaft torque, phase current, loss and DC power
     per tire (a single axle motor is reported half on each wheel). Returns total DC power [W]."""
@@ -183,7 +183,7 @@ def motor_states(p, speed_mps, kappa_1pm, w):
     return total
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def power_scale(p, speed_mps, kappa_1pm, limit_elec_w, w):
     """Common scale factor k <= 1 for all tire forces w[FX] that respects the mechanical limit
     (sum F_x v) and the electrical one (DC power at the accumulator terminals, ``limit_elec_w``;

@@ -9,12 +9,12 @@ a_y > 0 is a left turn: load moves to the right-hand tires.
 Tire order fl, fr, rl, rr. A negative load is a lifted wheel: clamped to 0 and counted.
 """
 
-from numba import njit
+from models.jit import jit_inline
 
 from models.params import G_MPS2
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def corner_loads(mass_kg, cg_height_m, wheelbase_m, track_f_m, track_r_m, swd, lltd_front,
                  downforce_n, cp, ax_mps2, ay_mps2, out_fz):
     """Fill out_fz[4] with normal loads [N]; return the number of lifted wheels."""

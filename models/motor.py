@@ -11,10 +11,10 @@ Envelope at motor speed omega [rad/s] and DC-link voltage V_dc [V]:
 Losses (guide):  P_loss = I_phase^2 R_phase + V_backEMF I_0,  V_backEMF = ke omega.
 """
 
-from numba import njit
+from models.jit import jit_inline
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def torque_limit_nm(kt, i_max_a, p_max_w, ke, r_phase_ohm, w_max_radps, flux_weakening,
                     w_radps, v_dc_v):
     """Largest motoring torque [Nm] available at speed w_radps >= 0 with DC voltage v_dc_v."""
@@ -40,14 +40,14 @@ def torque_limit_nm(kt, i_max_a, p_max_w, ke, r_phase_ohm, w_max_radps, flux_wea
     return t
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def motor_loss_w(torque_nm, w_radps, kt, ke, r_phase_ohm, i0_a):
     """Motor loss [W]: I^2 R (I = |T| / Kt) + ke |omega| I_0."""
     i = abs(torque_nm) / kt
     return i * i * r_phase_ohm + ke * abs(w_radps) * i0_a
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def dc_power_w(torque_nm, w_radps, kt, ke, r_phase_ohm, i0_a, eta_inverter):
     """Power drawn from the DC link [W] (negative when regenerating)."""
     p_in = torque_nm * w_radps + motor_loss_w(torque_nm, w_radps, kt, ke, r_phase_ohm, i0_a)

@@ -11,10 +11,10 @@ electrical:  the DC power of the motors at scale k is quadratic in k,
 
 import math
 
-from numba import njit
+from models.jit import jit_inline
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def mechanical_scale(total_fx_n, speed_mps, limit_w):
     """Scale factor k (0..1) that keeps sum F_x v at or below limit_w."""
     p = total_fx_n * speed_mps
@@ -23,7 +23,7 @@ def mechanical_scale(total_fx_n, speed_mps, limit_w):
     return limit_w / p
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def quadratic_scale(a, b, c, limit_w):
     """Largest k in [0, 1] with a k^2 + b k + c <= limit_w (a, b, c >= 0)."""
     if a + b + c <= limit_w:

@@ -13,10 +13,10 @@ Traction ellipse (guide, Step 3):  (F_x / F_x,max)^2 + (F_y / F_y,max)^2 = 1.
 
 import math
 
-from numba import njit
+from models.jit import jit_inline
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def friction_force_n(mu_ref, fz_n, ref_load_n, sensitivity):
     """Peak friction force [N] of one tire at normal load fz_n [N] (0 for a lifted wheel)."""
     if fz_n <= 0.0:
@@ -26,7 +26,7 @@ def friction_force_n(mu_ref, fz_n, ref_load_n, sensitivity):
     return mu_ref * fz_n * (fz_n / ref_load_n) ** (-sensitivity)
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def ellipse_remaining_fx_n(fx_max_n, fy_n, fy_max_n):
     """Longitudinal force [N] still available while the tire carries lateral force fy_n [N]."""
     if fy_max_n <= 0.0:

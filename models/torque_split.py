@@ -39,10 +39,10 @@ on a straight they always can). Motoring only: regeneration (T_m = F r eta / N) 
 
 import math
 
-from numba import njit
+from models.jit import jit
 
 
-@njit(cache=True)
+@jit
 def joule_coeff_w_per_n2(radius_m, gear, eta_trans, kt_nm_per_a, r_phase_ohm, n_motors):
     """Axle joule-loss coefficient c [W/N^2]: n I^2 R = c F_axle^2,
     c = R r^2 / (n (N eta Kt)^2) (each of the n motors carries F_axle / n)."""
@@ -50,7 +50,7 @@ def joule_coeff_w_per_n2(radius_m, gear, eta_trans, kt_nm_per_a, r_phase_ohm, n_
     return r_phase_ohm * radius_m * radius_m / (n_motors * k * k)
 
 
-@njit(cache=True)
+@jit
 def axle_dc_coeffs(speed_mps, radius_m, gear, eta_trans, kt_nm_per_a, ke_v_per_radps,
                    r_phase_ohm, i0_a, eta_inv, n_motors):
     """DC power of one motoring axle as a quadratic in its contact-patch force F [N]:
@@ -63,7 +63,7 @@ def axle_dc_coeffs(speed_mps, radius_m, gear, eta_trans, kt_nm_per_a, ke_v_per_r
             n_motors * ke_v_per_radps * w_motor * i0_a / eta_inv)
 
 
-@njit(cache=True)
+@jit
 def optimal_force_ratio(c_front, c_rear):
     """Guide's unconstrained optimum F_f / F_r = c_r / c_f [-] (inf if the front is lossless)."""
     if c_front <= 0.0:
@@ -71,7 +71,7 @@ def optimal_force_ratio(c_front, c_rear):
     return c_rear / c_front
 
 
-@njit(cache=True)
+@jit
 def optimal_front_fraction(c_front, c_rear):
     """Unconstrained loss-optimal front share F_f / (F_f + F_r) = c_r / (c_f + c_r) [-];
     0.5 for lossless axles (any split is optimal then)."""
@@ -81,7 +81,7 @@ def optimal_front_fraction(c_front, c_rear):
     return c_rear / s
 
 
-@njit(cache=True)
+@jit
 def feasible_front_range_n(total_n, cap_front_n, cap_rear_n):
     """Interval [lo, hi] of front forces [N] with F_f + F_r = total_n and 0 <= F_a <= cap_a.
     Empty (lo > hi) when total_n > cap_front_n + cap_rear_n."""
@@ -90,7 +90,7 @@ def feasible_front_range_n(total_n, cap_front_n, cap_rear_n):
     return lo, hi
 
 
-@njit(cache=True)
+@jit
 def optimal_front_force_n(total_n, q2_front, q1_front, q2_rear, q1_rear, cap_front_n,
                           cap_rear_n):
     """Front force F_f [N] minimising q2_f F_f^2 + q1_f F_f + q2_r F_r^2 + q1_r F_r on
@@ -113,14 +113,14 @@ def optimal_front_force_n(total_n, q2_front, q1_front, q2_rear, q1_rear, cap_fro
     return min(max(f, lo), hi)
 
 
-@njit(cache=True)
+@jit
 def split_dc_power_w(front_n, rear_n, q2_front, q1_front, q0_front, q2_rear, q1_rear, q0_rear):
     """DC power [W] of both axles at forces (front_n, rear_n): sum q2 F^2 + q1 F + q0."""
     return (q2_front * front_n * front_n + q1_front * front_n + q0_front
             + q2_rear * rear_n * rear_n + q1_rear * rear_n + q0_rear)
 
 
-@njit(cache=True)
+@jit
 def optimal_dc_power_w(total_n, q2_front, q1_front, q0_front, q2_rear, q1_rear, q0_rear,
                        cap_front_n, cap_rear_n):
     """Smallest DC power [W] that delivers total_n [N] within the caps (optimal split)."""
@@ -131,7 +131,7 @@ def optimal_dc_power_w(total_n, q2_front, q1_front, q0_front, q2_rear, q1_rear, 
                             q0_rear)
 
 
-@njit(cache=True)
+@jit
 def max_total_force_at_power_n(limit_w, q2_front, q1_front, q0_front, q2_rear, q1_rear, q0_rear,
                                cap_front_n, cap_rear_n):
     """Largest total force F [N] <= cap_f + cap_r whose optimal split draws at most limit_w [W]:
@@ -208,7 +208,7 @@ def max_total_force_at_power_n(limit_w, q2_front, q1_front, q0_front, q2_rear, q
     return a_n + min(max(x, 0.0), b_n - a_n)
 
 
-@njit(cache=True)
+@jit
 def optimal_split_at_power_n(limit_w, q2_front, q1_front, q0_front, q2_rear, q1_rear, q0_rear,
                              cap_front_n, cap_rear_n):
     """(F_front, F_rear) [N]: the largest total force within the caps whose DC power is at most
@@ -224,13 +224,13 @@ def optimal_split_at_power_n(limit_w, q2_front, q1_front, q0_front, q2_rear, q1_
     return ff, total - ff
 
 
-@njit(cache=True)
+@jit
 def max_force_at_current_limit_n(i_max_a, kt_nm_per_a, gear, eta_trans, radius_m, n_motors):
     """Axle force [N] with every motor at its phase-current limit: n I_max Kt N eta / r."""
     return n_motors * i_max_a * kt_nm_per_a * gear * eta_trans / radius_m
 
 
-@njit(cache=True)
+@jit
 def _axle_q(p, axle, speed_mps, kappa_1pm, fx_left_n, fx_right_n):
     """(q2, q1, q0) of one axle of kernel p when its wheels carry forces scaled from
     (fx_left_n, fx_right_n) by a common factor (see ``optimal_axle_scales``)."""
@@ -261,7 +261,7 @@ def _axle_q(p, axle, speed_mps, kappa_1pm, fx_left_n, fx_right_n):
     return q2, q1, q0
 
 
-@njit(cache=True)
+@jit
 def optimal_axle_scales(p, speed_mps, kappa_1pm, limit_w, fx_fl, fx_fr, fx_rl, fx_rr):
     """Per-axle scale factors (k_front, k_rear) in [0, 1] for the pre-limit tire forces
     fx_* [N] (min of grip and motor, i.e. the caps) so that the motors' DC power is at most

@@ -6,20 +6,20 @@ F_y,rear = m a_y swd, and is shared by the axle's two tires in proportion to the
 capacity (equal utilisation). The longitudinal force left is the traction ellipse's.
 """
 
-from numba import njit
+from models.jit import jit_inline
 
 from models.load_transfer import corner_loads
 from models.tire import ellipse_remaining_fx_n, friction_force_n
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def two_track_loads(p, downforce_n, ax_mps2, ay_mps2, out_fz):
     """Fill out_fz[4] [N]; return lifted-wheel count."""
     return corner_loads(p.mass_kg, p.cg_height_m, p.wheelbase_m, p.track_f_m, p.track_r_m, p.swd,
                         p.lltd_front, downforce_n, p.cp, ax_mps2, ay_mps2, out_fz)
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def longitudinal_capacity(p, fz, ay_mps2, out_fx_cap, out_fy):
     """Longitudinal grip [N] left per tire while carrying the turn's lateral force.
 

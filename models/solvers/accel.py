@@ -17,7 +17,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from models.jit import jit
 
 from models.accumulator import ocv_v
 from models.aero import drag_n, downforce_n
@@ -45,7 +45,7 @@ class SimulationError(RuntimeError):
     """The event could not be completed (e.g. the car never reaches the finish)."""
 
 
-@njit(cache=True)
+@jit
 def accel_kernel(p, model, dt, distance_m, tol, max_iter, v_tol, v_iter, out):
     """Integrate from rest to distance_m; fills rows of out, returns (rows, nonconverged)."""
     n_max = out.shape[0]

@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
+from models.jit import jit
 
 from models.accumulator import current_for_power_a, ocv_v
 from models.aero import downforce_n, drag_n
@@ -62,7 +62,7 @@ class LapError(ValueError):
     """The lap cannot be driven with these settings (the message says why)."""
 
 
-@njit(cache=True)
+@jit
 def _corner_feasible(p, model, v, kappa, v_dc, w):
     """Can the car hold speed v on curvature kappa (lateral grip, and drive left for drag)?"""
     ay = v * v * kappa
@@ -79,7 +79,7 @@ def _corner_feasible(p, model, v, kappa, v_dc, w):
     return avail >= drag_n(p.rho, p.c_d, p.area_m2, v) + p.c_rr * fz_total
 
 
-@njit(cache=True)
+@jit
 def corner_speed_table(p, model, kappas, v_dc, out_v):
     """Cornering-limited speed [m/s] for each |kappa| in kappas (bisection to 1e-4 m/s)."""
     w = np.zeros((N_WORK_ROWS, 4))
@@ -100,7 +100,7 @@ def corner_speed_table(p, model, kappas, v_dc, out_v):
         out_v[j] = lo
 
 
-@njit(cache=True)
+@jit
 def _interp_corner(tab_logk, tab_logv, kappa):
     k = abs(kappa)
     if k < KAPPA_MIN_1PM:
@@ -116,7 +116,7 @@ def _interp_corner(tab_logk, tab_logv, kappa):
     return math.exp(lv)
 
 
-@njit(cache=True)
+@jit
 def speed_profile(p, model, kappa, grade, ds, closed, v_start, tab_logk, tab_logv, soc_start,
                   elec, tol, max_iter, v_tol, v_iter, v_out, vc_out, fx_out, full_out):
     """Fill v_out (speed at each node) and vc_out (cornering limit). The forward pass counts the
@@ -216,7 +216,7 @@ def speed_profile(p, model, kappa, grade, ds, closed, v_start, tab_logk, tab_log
 
 
 
-@njit(cache=True)
+@jit
 def energy_pass(p, model, kappa, grade, ds, closed, v, vc, fx_full, full, v_next, soc0, lap, t0,
                 e_term0, e_cell0, out):
     """Walk the speed profile v in order, filling one row of out per node; on a closed track the

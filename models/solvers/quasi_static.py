@@ -12,7 +12,7 @@ At a state (speed v, lateral acceleration a_y, path curvature kappa):
 
 import math
 
-from numba import njit
+from models.jit import jit_inline
 
 from models.accumulator import current_for_power_a, max_power_w
 from models.aero import drag_n
@@ -22,7 +22,7 @@ from models.kernel import PL_ELEC
 from models.torque_split import optimal_axle_scales
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def electrical_limit_w(p, ocv, elec):
     """DC power the motors may draw [W]: the electrical power limit, and just under what the pack
     can deliver at all (OCV^2 / 4R). inf without an electrical model."""
@@ -34,7 +34,7 @@ def electrical_limit_w(p, ocv, elec):
     return lim
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def accel_of(p, model, v, a, ay, limit_elec, kappa, w):
     """F(a) / m [m/s^2] with the load transfer of a; returns (F(a) / m, power scale k)."""
     tractive_forces(p, model, v, a, ay, w)
@@ -67,7 +67,7 @@ def accel_of(p, model, v, a, ay, limit_elec, kappa, w):
     return a_new, k
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def solve_accel(p, model, v, ay, kappa, v_dc, limit_elec, a_guess, tol, max_iter, w):
     """Solve a = F(a) / m by secant steps on g(a) = F(a)/m - a from a_guess. Returns
     (a, evaluations, converged, k); w holds the forces (before scaling by k) of the last one.
@@ -91,7 +91,7 @@ def solve_accel(p, model, v, ay, kappa, v_dc, limit_elec, a_guess, tol, max_iter
     return f, max_iter, False, k
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def max_accel(p, model, v, ay, kappa, elec, ocv, v_dc_guess, a_guess, tol, max_iter, v_tol,
               v_iter, w):
     """Largest acceleration at this state. Returns (a, evaluations, converged, k, pack current,
@@ -141,7 +141,7 @@ def max_accel(p, model, v, ay, kappa, elec, ocv, v_dc_guess, a_guess, tol, max_i
     return a, its, ok, k, cur, vt
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def brake_of(p, model, v, d, ay, w):
     """(sum F_grip + drag + rolling) / m [m/s^2] with the forward load transfer of decel d."""
     grip_capacity(p, model, v, -d, ay, w)
@@ -153,7 +153,7 @@ def brake_of(p, model, v, d, ay, w):
     return (total + drag_n(p.rho, p.c_d, p.area_m2, v) + p.c_rr * fz_total) / p.mass_kg
 
 
-@njit(cache=True, inline="always")
+@jit_inline
 def max_decel(p, model, v, ay, d_guess, tol, max_iter, w):
     """Largest braking deceleration d >= 0 [m/s^2] at this state (secant on d = B(d)).
     Returns (d, evaluations, converged); w[GRIP] holds each tire's brake force."""
