@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from models.jit import jit
+from models.jit import jit, jit_inline
 
 from models.accumulator import current_for_power_a, ocv_v
 from models.aero import downforce_n, drag_n
@@ -116,6 +116,86 @@ def _interp_corner(tab_logk, tab_logv, kappa):
     return math.exp(lv)
 
 
+@jit_inline
+def forward_pass(p, model, kappa, grade, ds, closed, i0, v0, cap, vc, soc_start, elec, tol,
+                 max_iter, v_tol, v_iter, stop_at_cap, v_out, fx_out, full_out, w):
+    """Forward pass from node i0 at speed v0: v_{i+1}^2 = v_i^2 + 2 a_i ds with the largest
+    acceleration a_i, capped by cap[i+1]. Counts the charge its solves draw (from soc_start) for
+    the OCV limiting the motors. Nodes where the car must brake harder than it coasts, or holds a
+    steady cornering limit, need no solve. With stop_at_cap the pass ends where it first reaches
+    the cap (a standing start merging into the flying lap). Returns (non-converged solves, index
+    of the first node not written: n if it ran through)."""
+    n = kappa.shape[0]
+    steps = n if closed else n - 1
+    bad = 0
+    v_out[i0] = v0
+    a = 0.0
+    soc = soc_start
+    ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc) if elec else 1e9
+    v_dc = ocv
+    m = p.mass_kg
+    for j in range(steps):
+        i = (i0 + j) % n
+        nx = (i + 1) % n
+        v = v_out[i]
+        vb = cap[nx]
+        coast = (drag_n(p.rho, p.c_d, p.area_m2, v) + p.c_rr * m * G_MPS2) / m \
+            + G_MPS2 * math.sin(grade[i])
+        if (vb * vb - v * v) / (2.0 * ds) < -coast - 1.0 or (vb == v and v == vc[i]):
+            # braking zone or steady at the cornering limit: the next speed is the cap
+            for q in range(4):
+                fx_out[i, q] = 0.0
+            full_out[i] = 0.0
+            if stop_at_cap:
+                return bad, nx
+            v_out[nx] = vb if not (closed and j == steps - 1) else min(v_out[nx], vb)
+            continue
+        a, its, ok, k, cur, vt = max_accel(p, model, v, v * v * kappa[i], kappa[i], elec,
+                                           ocv, v_dc, a, tol, max_iter, v_tol, v_iter, w)
+        if not ok:
+            bad += 1
+        a_net = a - G_MPS2 * math.sin(grade[i])
+        v2 = v * v + 2.0 * a_net * ds
+        vn = math.sqrt(v2) if v2 > 0.0 else 0.0
+        if elec:
+            vv = v + min(vn, vb)
+            soc -= cur * (2.0 * ds / vv if vv > 0.0 else 0.0) / p.capacity_c
+            ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc)
+            v_dc = vt
+        for q in range(4):
+            fx_out[i, q] = w[FX, q]
+        full_out[i] = 1.0 if vn <= vb else 0.0
+        if stop_at_cap and vn >= vb:
+            full_out[i] = 0.0
+            return bad, nx
+        vn = min(vn, vb)
+        if closed and j == steps - 1:
+            if vn < v_out[nx]:
+                v_out[nx] = vn
+            else:
+                full_out[i] = 0.0
+        else:
+            v_out[nx] = vn
+    return bad, n
+
+
+@jit
+def standing_profile(p, model, kappa, grade, ds, v_fly, vc, fx_fly, full_fly, soc_start, elec,
+                     tol, max_iter, v_tol, v_iter, v_out, fx_out, full_out):
+    """A closed lap from rest at the line: forward from 0 m/s, capped by the flying lap's profile
+    (which already brakes for everything ahead), until it merges into it; the flying lap's
+    speeds and forces from there on. Returns (non-converged solves, merge node)."""
+    n = kappa.shape[0]
+    w = np.zeros((N_WORK_ROWS, 4))
+    for i in range(n):
+        v_out[i] = v_fly[i]
+        full_out[i] = full_fly[i]
+        for q in range(4):
+            fx_out[i, q] = fx_fly[i, q]
+    return forward_pass(p, model, kappa, grade, ds, False, 0, 0.0, v_fly, vc, soc_start, elec,
+                        tol, max_iter, v_tol, v_iter, True, v_out, fx_out, full_out, w)
+
+
 @jit
 def speed_profile(p, model, kappa, grade, ds, closed, v_start, tab_logk, tab_logv, soc_start,
                   elec, tol, max_iter, v_tol, v_iter, v_out, vc_out, fx_out, full_out):
@@ -166,54 +246,13 @@ def speed_profile(p, model, kappa, grade, ds, closed, v_start, tab_logk, tab_log
             bwd[pv] = min(bwd[pv], vp)
         else:
             bwd[pv] = vp
-    fwd = v_out
-    fwd[i0] = bwd[i0] if closed else min(v_start, bwd[0])
-    a = 0.0
-    soc = soc_start
-    ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc) if elec else 1e9
-    v_dc = ocv
-    m = p.mass_kg
-    for j in range(steps):
-        i = (i0 + j) % n
-        nx = (i + 1) % n
-        v = fwd[i]
-        vb = bwd[nx]
-        coast = (drag_n(p.rho, p.c_d, p.area_m2, v) + p.c_rr * m * G_MPS2) / m \
-            + G_MPS2 * math.sin(grade[i])
-        if (vb * vb - v * v) / (2.0 * ds) < -coast - 1.0 or (vb == v and v == vc_out[i]):
-            # braking zone or steady at the cornering limit: the next speed is bwd's
-            for q in range(4):
-                fx_out[i, q] = 0.0
-            full_out[i] = 0.0
-            fwd[nx] = vb if not (closed and j == steps - 1) else min(fwd[nx], vb)
-            continue
-        a, its, ok, k, cur, vt = max_accel(p, model, v, v * v * kappa[i], kappa[i], elec,
-                                           ocv, v_dc, a, tol, max_iter, v_tol, v_iter, w)
-        if not ok:
-            bad += 1
-        a_net = a - G_MPS2 * math.sin(grade[i])
-        v2 = v * v + 2.0 * a_net * ds
-        vn = math.sqrt(v2) if v2 > 0.0 else 0.0
-        if elec:
-            vv = v + min(vn, vb)
-            soc -= cur * (2.0 * ds / vv if vv > 0.0 else 0.0) / p.capacity_c
-            ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc)
-            v_dc = vt
-        for q in range(4):
-            fx_out[i, q] = w[FX, q]
-        full_out[i] = 1.0 if vn <= bwd[nx] else 0.0
-        vn = min(vn, bwd[nx])
-        if closed and j == steps - 1:
-            if vn < fwd[nx]:
-                fwd[nx] = vn
-            else:
-                full_out[i] = 0.0
-        else:
-            fwd[nx] = vn
+    v0 = bwd[i0] if closed else min(v_start, bwd[0])
+    nb, _ = forward_pass(p, model, kappa, grade, ds, closed, i0, v0, bwd, vc_out, soc_start, elec,
+                         tol, max_iter, v_tol, v_iter, False, v_out, fx_out, full_out, w)
+    bad += nb
     if not closed:
         full_out[n - 1] = 0.0
     return bad
-
 
 
 @jit
@@ -487,17 +526,12 @@ def run_laps(vehicle: Vehicle, track: Track, n_laps: int = 1, v_start_mps: float
         v_f, vc_f, _, fx_f, full_f, _ = fly
         use_v, use_fx, use_full = v_f, fx_f, full_f
         if track.closed and lap == 0 and standing_start:
-            # from rest at the line; slower than the flying lap until it merges with it, and
-            # braking for what lies ahead as the flying lap does: min(forward from rest, flying)
-            v_open, _, nb, fx_o, full_o = profile(False, 0.0, soc)
+            use_v, use_fx, use_full = np.empty(n), np.zeros((n, 4)), np.zeros(n)
+            nb, _ = standing_profile(p, model, kappa, grade, ds, v_f, vc_f, fx_f, full_f, soc,
+                                     elec, s.tol_mps2, s.max_iter, s.v_tol_v, s.v_iter, use_v,
+                                     use_fx, use_full)
             bad += nb
             profiles += 1
-            use_v = np.minimum(v_open, v_f)
-            from_open = v_open <= v_f
-            use_fx = np.where(from_open[:, None], fx_o, fx_f)
-            # a node follows its full-throttle solve only if the next node kept that profile
-            nxt_open = np.append(from_open[1:], False)
-            use_full = np.where(from_open, full_o * nxt_open, full_f * ~nxt_open)
         v_next = float(v_f[0]) if track.closed else float(use_v[-1])
         rows = out[lap * n:(lap + 1) * n]
         t_end, soc, e_term_new, e_cell_new, deficit = energy_pass(
