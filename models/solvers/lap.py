@@ -412,7 +412,7 @@ class LapSettings:
     table_points: int = 160
     # endurance: a flying lap's speed profile is reused while the lap-start OCV stays within this
     # of the one it was computed at (the energy pass always integrates SOC exactly); 0: every lap
-    profile_ocv_tol_v: float = 1.0
+    profile_ocv_tol_v: float = 2.0
 
 
 @dataclass

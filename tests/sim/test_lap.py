@@ -95,7 +95,7 @@ def test_pack_that_cannot_supply_the_limit_is_rejected():
 
 
 def test_reused_endurance_profiles_change_little():
-    """Reusing a flying lap's profile while the OCV stays within 1 V (the default) moves the
+    """Reusing a flying lap's profile while the OCV stays within 2 V (the default) moves the
     result by far less than the effects the pipeline reports; the energy pass stays exact."""
     from models.solvers.lap import LapSettings
     car = load_vehicle("wr217e", ["power_limit.software_limit_w=40000", "accumulator.initial_soc=0.7"])
