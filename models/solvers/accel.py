@@ -182,7 +182,7 @@ def run_accel(vehicle: Vehicle, distance_m: float = 75.0, dt_s: float = 1e-3,
             f"vehicle {vehicle.name!r} covered only {x[-1]:.2f} m of {distance_m} m in "
             f"{max_time_s} s (speed {out[-1, 2]:.2f} m/s): check its powertrain and grip")
     t_fin, v_fin = finish_crossing(out, distance_m, dt_s)
-    cols = {name: out[:, c].copy() for c, name in enumerate(column_names())}
+    cols = {name: out[:, c] for c, name in enumerate(column_names())}  # views of one buffer
     return AccelResult(columns=cols, dt_s=dt_s, distance_m=distance_m, model=model,
                        finish_time_s=t_fin, finish_speed_mps=v_fin,
                        nonconverged_steps=int(bad),

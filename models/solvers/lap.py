@@ -545,7 +545,7 @@ def run_laps(vehicle: Vehicle, track: Track, n_laps: int = 1, v_start_mps: float
         if elec and soc < vehicle.accumulator.min_soc and not warnings:
             warnings.append(f"pack runs out: SOC {soc:.3f} < min_soc "
                             f"{vehicle.accumulator.min_soc} at the end of lap {lap + 1}")
-    cols = {name: out[:, c].copy() for c, name in enumerate(column_names())}
+    cols = {name: out[:, c] for c, name in enumerate(column_names())}  # views of one buffer
     cols["distance_m"] = cols["distance_m"] + np.repeat(np.arange(n_laps) * track.length_m, n)
     return LapResult(columns=cols, track=track.name, closed=track.closed, lap_times_s=lap_times,
                      lap_energy_terminal_wh=lap_e_term, lap_energy_cells_wh=lap_e_cell,
