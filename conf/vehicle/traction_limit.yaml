@@ -11,3 +11,4 @@ rear:
 accumulator: null
 power_limit:
   mode: none
+  split: proportional     # no motors: force is removed where the grip is (guide)

@@ -66,5 +66,5 @@ power_limit:
   mode: electrical
   limit_w: 80000.0
   software_limit_w: null
-  split: proportional
+  split: optimal           # guide, "Optimal Split": minimise joule losses at the electrical limit
 regen_enabled: false

@@ -120,9 +120,10 @@ def test_nonconvergence_is_reported_not_looped(tl80):
 
 
 def test_optimal_split_saves_joule_losses_at_the_limit(wr217e):
-    opt = replace_path(wr217e, "power_limit.split", "optimal")
-    a = run_accel(wr217e)
-    b = run_accel(opt)
+    assert wr217e.power_limit.split.value == "optimal"  # the guide's WR-217e simulation
+    prop = replace_path(wr217e, "power_limit.split", "proportional")
+    a = run_accel(prop)
+    b = run_accel(wr217e)
     on = b["power_limited"] > 0.5
     assert on.any()
     np.testing.assert_allclose(b["p_terminal_w"][on], 80e3, rtol=1e-6)
