@@ -5,15 +5,28 @@ processed_root: data/processed
 out_root: data/calibrated     # fits, diagnostics -> <out_root>/<testday>/
 calibrated_conf_dir: conf/vehicle/calibrated
 params_file: null             # the DVC stage passes params.yaml: its `calibration` knobs apply
-calibration:                  # keyword arguments per fit (calibration/calibrate.py)
-  kt: {}
-  current_limit: {}
-  transmission_dyno: {}
-  transmission_track: {}
-  pack: {}
-  regen: {}
-  motor_losses: {}
-  efficiency_map: {}
+calibration:                  # keyword arguments per fit (calibration/*.py); null = the fit's
+  kt:                         # default. Other arguments: +calibration.<fit>.<arg>=value
+    max_current_a: null       # [A] exclude currents above (e.g. a suspected saturation)
+    min_current_a: null       # [A]
+    fit_offset: null          # fit a friction-torque offset T0
+    max_di_dt_a_per_s: null   # transient rule
+  current_limit:
+    continuous_s: null        # [s] a current sustained this long is "continuous"
+    margin_a: null            # [A] plateau margin
+  transmission_dyno:
+    min_count: null
+  transmission_track:
+    slip_threshold: null      # wheel-slip rule
+  pack:
+    k_sigma: null             # LS vs EKF agreement threshold
+  regen:
+    current_threshold_a: null
+  motor_losses:
+    min_mech_power_w: null
+  efficiency_map:
+    n_torque_bins: null
+    n_speed_bins: null
 hydra:
   run:
     dir: ${out_root}/${testday}/.hydra_run

@@ -153,9 +153,12 @@ def run_calibration(testday: str, design_name: str | None, processed_root: Path,
 
 
 def fit_options(calibration_cfg: Any, params_file: str | None) -> dict:
-    """Keyword arguments per fit: the Hydra ``calibration`` node, with the non-null knobs of a
-    DVC params file's ``calibration`` section merged over it (what ``dvc exp run -S`` edits)."""
+    """Keyword arguments per fit: the non-null entries of the Hydra ``calibration`` node, with the
+    non-null knobs of a DVC params file's ``calibration`` section merged over them (what
+    ``dvc exp run -S`` edits). null means the fit's own default."""
     opts = OmegaConf.to_container(calibration_cfg, resolve=True) if calibration_cfg else {}
+    opts = {fit: {k: v for k, v in (knobs or {}).items() if v is not None}
+            for fit, knobs in opts.items()}
     if params_file:
         doc = yaml.safe_load(Path(params_file).read_text(encoding="utf-8")) or {}
         for fit, knobs in (doc.get("calibration") or {}).items():
