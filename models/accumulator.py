@@ -41,6 +41,16 @@ def current_for_power_a(ocv, r_ohm, p_term_w):
 
 
 @jit_inline
+def pack_current_a(ocv, r_ohm, p_term_w):
+    """Pack current [A] for terminal power p_term_w [W], saturating at the maximum-power current
+    OCV / 2R when more is asked than the pack can deliver (the solvers keep P below that)."""
+    cur = current_for_power_a(ocv, r_ohm, p_term_w)
+    if math.isnan(cur):
+        return ocv / (2.0 * r_ohm)
+    return cur
+
+
+@jit_inline
 def max_power_w(ocv, r_ohm):
     """Largest terminal power [W] the pack can deliver at this OCV."""
     return ocv * ocv / (4.0 * r_ohm)

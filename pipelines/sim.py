@@ -41,13 +41,11 @@ def run_event(cfg: DictConfig, out_dir: Path) -> dict:
     summary = accel_summary(res, vehicle)
     if res.nonconverged_steps:
         log.warning("load transfer did not converge on %d steps", res.nonconverged_steps)
-    pd.DataFrame(res.columns).to_parquet(out_dir / "trace.parquet", index=False)
-    summary["vehicle_params"] = vehicle_to_dict(vehicle)
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     if cfg.get("plots", True):
-        from reports.accel_plots import write_accel_plots
-        write_accel_plots(res, vehicle, out_dir)
-    return summary
+        from reports.accel_plots import write_accel_plots as plots
+    else:
+        plots = None
+    return _write_outputs(res, summary, vehicle, out_dir, plots)
 
 
 def _run_lap_event(cfg: DictConfig, vehicle, out_dir: Path) -> dict:
@@ -67,12 +65,20 @@ def _run_lap_event(cfg: DictConfig, vehicle, out_dir: Path) -> dict:
     summary = lap_summary(res, vehicle, event.name)
     for w in res.warnings:
         log.warning(w)
+    if cfg.get("plots", True):
+        from reports.lap_plots import write_lap_plots as plots
+    else:
+        plots = None
+    return _write_outputs(res, summary, vehicle, out_dir, plots)
+
+
+def _write_outputs(res, summary: dict, vehicle, out_dir: Path, plots) -> dict:
+    """trace.parquet, summary.json (with the vehicle parameters used) and the event's plots."""
     pd.DataFrame(res.columns).to_parquet(out_dir / "trace.parquet", index=False)
     summary["vehicle_params"] = vehicle_to_dict(vehicle)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
-    if cfg.get("plots", True):
-        from reports.lap_plots import write_lap_plots
-        write_lap_plots(res, vehicle, out_dir)
+    if plots is not None:
+        plots(res, vehicle, out_dir)
     return summary
 
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from models.jit import jit, jit_inline
 
-from models.accumulator import current_for_power_a, ocv_v
+from models.accumulator import ocv_v, pack_current_a
 from models.aero import downforce_n, drag_n
 from models.drive import (FX, FY, FZ, GRIP, I_PHASE, MOTOR, N_WORK_ROWS, P_DC, P_LOSS, T_MOTOR,
                           W_MOTOR, grip_capacity, motor_caps, motor_states)
@@ -307,9 +307,7 @@ def energy_pass(p, model, kappa, grade, ds, closed, v, vc, fx_full, full, v_next
             deficit = max(f_req - tot, 0.0) if tot < f_req * (1.0 - 1e-6) else 0.0
             if elec:
                 p_dc = motor_states(p, vi, kappa[i], w)
-                cur = current_for_power_a(ocv, p.r_pack, p_dc)
-                if math.isnan(cur):
-                    cur = ocv / (2.0 * p.r_pack)
+                cur = pack_current_a(ocv, p.r_pack, p_dc)
         for _ in range(0 if full_node else (3 if elec else 1)):
             motor_caps(p, vi, kappa[i], v_dc, w)
             brake = 0.0
@@ -339,9 +337,7 @@ def energy_pass(p, model, kappa, grade, ds, closed, v, vc, fx_full, full, v_next
             if not elec:
                 break
             p_dc = motor_states(p, vi, kappa[i], w)
-            cur = current_for_power_a(ocv, p.r_pack, p_dc)
-            if math.isnan(cur):
-                cur = ocv / (2.0 * p.r_pack)
+            cur = pack_current_a(ocv, p.r_pack, p_dc)
             v_new = ocv - cur * p.r_pack
             if abs(v_new - v_dc) < 0.05:
                 break

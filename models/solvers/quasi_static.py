@@ -14,7 +14,7 @@ import math
 
 from models.jit import jit_inline
 
-from models.accumulator import current_for_power_a, max_power_w
+from models.accumulator import max_power_w, pack_current_a
 from models.aero import drag_n
 from models.drive import (FX, FZ, GRIP, grip_capacity, motor_caps, motor_states, power_scale,
                           tractive_forces, voltage_binds)
@@ -115,9 +115,7 @@ def max_accel(p, model, v, ay, kappa, elec, ocv, v_dc_guess, a_guess, tol, max_i
             w[FX, t] *= k
         if not elec:
             return a, its, ok, k, 0.0, math.nan
-        cur = current_for_power_a(ocv, p.r_pack, motor_states(p, v, kappa, w))
-        if math.isnan(cur):
-            cur = ocv / (2.0 * p.r_pack)
+        cur = pack_current_a(ocv, p.r_pack, motor_states(p, v, kappa, w))
         vt = ocv - cur * p.r_pack
         hm = vm - vt
         if abs(hm) <= v_tol:
