@@ -1,7 +1,11 @@
 """Pack a ``Vehicle`` dataclass tree into the flat NamedTuple the compiled physics functions take.
 
-Numba-compiled functions never see dataclasses; they take ``VehicleKernel`` (floats, ints and small
-arrays). Per-axle quantities are arrays of length 2 indexed 0 = front, 1 = rear.
+Numba-compiled functions never see dataclasses; they take ``VehicleKernel``: floats, ints, and
+per-axle pairs ``(front, rear)`` indexed 0 = front, 1 = rear. The pairs are tuples, not arrays, on
+purpose: every read of an array field out of the tuple is a reference-count increment/decrement
+(an atomic instruction) in the compiled code, and with the physics inlined into the solver loops
+those took half the accel kernel's time (2.4 ms -> 1.5 ms per run). Only the OCV table, read once
+per step, stays an array.
 """
 
 from __future__ import annotations
@@ -40,20 +44,20 @@ class VehicleKernel(NamedTuple):
     cp: float
     rho: float
     # per axle [front, rear]
-    driven: np.ndarray
-    ideal: np.ndarray  # driven with no motor model: always rides the traction limit
-    n_motors: np.ndarray
-    gear: np.ndarray
-    eta_trans: np.ndarray
-    kt: np.ndarray
-    i_max: np.ndarray
-    p_max: np.ndarray  # 0: no power cap
-    ke: np.ndarray
-    r_phase: np.ndarray
-    i0: np.ndarray
-    eta_inv: np.ndarray
-    w_max: np.ndarray
-    flux_weak: np.ndarray
+    driven: tuple[float, float]
+    ideal: tuple[float, float]  # driven with no motor model: always rides the traction limit
+    n_motors: tuple[float, float]
+    gear: tuple[float, float]
+    eta_trans: tuple[float, float]
+    kt: tuple[float, float]
+    i_max: tuple[float, float]
+    p_max: tuple[float, float]  # 0: no power cap
+    ke: tuple[float, float]
+    r_phase: tuple[float, float]
+    i0: tuple[float, float]
+    eta_inv: tuple[float, float]
+    w_max: tuple[float, float]
+    flux_weak: tuple[float, float]
     # accumulator
     has_acc: bool
     n_series: float
@@ -75,8 +79,8 @@ def pack(v: Vehicle) -> VehicleKernel:
     axles = (v.front, v.rear)
 
     def per_axle(fn, default=0.0):
-        return np.array([fn(a) if (a.driven and a.motor is not None) else default for a in axles],
-                        dtype=np.float64)
+        return tuple(float(fn(a)) if (a.driven and a.motor is not None) else float(default)
+                     for a in axles)
 
     acc = v.accumulator
     lltd = (1.0 - v.swd) if v.lltd_front is None else v.lltd_front
@@ -87,11 +91,11 @@ def pack(v: Vehicle) -> VehicleKernel:
         mu_long=float(v.mu_long), mu_lat=float(v.mu_lat), load_sens=float(v.load_sensitivity),
         ref_load_n=float(v.reference_load_n), c_df=float(v.c_df), c_d=float(v.c_d),
         area_m2=float(v.frontal_area_m2), cp=float(v.cp), rho=float(v.air_density_kgpm3),
-        driven=np.array([float(a.driven) for a in axles]),
-        ideal=np.array([float(a.driven and a.motor is None) for a in axles]),
-        n_motors=np.array([float(a.motors) for a in axles]),
-        gear=np.array([float(a.gear_ratio) for a in axles]),
-        eta_trans=np.array([float(a.transmission_efficiency) for a in axles]),
+        driven=tuple(float(a.driven) for a in axles),
+        ideal=tuple(float(a.driven and a.motor is None) for a in axles),
+        n_motors=tuple(float(a.motors) for a in axles),
+        gear=tuple(float(a.gear_ratio) for a in axles),
+        eta_trans=tuple(float(a.transmission_efficiency) for a in axles),
         kt=per_axle(lambda a: a.motor.kt_nm_per_a, 1.0),
         i_max=per_axle(lambda a: a.motor.phase_current_limit_a),
         p_max=per_axle(lambda a: a.motor.peak_power_w or 0.0),
