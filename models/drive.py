@@ -184,6 +184,45 @@ def motor_states(p, speed_mps, kappa_1pm, w):
 
 
 @jit_inline
+def dc_power_quadratic(p, speed_mps, kappa_1pm, w, regen):
+    """DC power of the motors at tire forces k * w[FX] as a k^2 + b k + c [W] (guide's loss model:
+    a = sum I^2 R, b = sum T omega, c = sum ke omega I0, each through the inverter: / eta_inv
+    motoring, * eta_inv regenerating). Motor torque per newton at the tire: r / (N eta)
+    motoring, r eta / N regenerating (``regen``). Exact while every motor stays in that regime."""
+    a = 0.0
+    b = 0.0
+    c = 0.0
+    r = p.radius_m
+    for axle in range(2):
+        if p.driven[axle] == 0.0 or p.ideal[axle] != 0.0:
+            continue
+        n = p.gear[axle]
+        if regen:
+            inv = p.eta_inv[axle]
+            t_per_f = r * p.eta_trans[axle] / n
+        else:
+            inv = 1.0 / p.eta_inv[axle]
+            t_per_f = r / (n * p.eta_trans[axle])
+        i, j = 2 * axle, 2 * axle + 1
+        if p.n_motors[axle] == 2.0:
+            for q in (i, j):
+                wm = wheel_speed_mps(p, q, speed_mps, kappa_1pm) / r * n
+                tm = w[FX, q] * t_per_f
+                cur = tm / p.kt[axle]
+                a += cur * cur * p.r_phase[axle] * inv
+                b += tm * wm * inv
+                c += p.ke[axle] * wm * p.i0[axle] * inv
+        else:
+            wm = speed_mps / r * n
+            tm = (w[FX, i] + w[FX, j]) * t_per_f
+            cur = tm / p.kt[axle]
+            a += cur * cur * p.r_phase[axle] * inv
+            b += tm * wm * inv
+            c += p.ke[axle] * wm * p.i0[axle] * inv
+    return a, b, c
+
+
+@jit_inline
 def power_scale(p, speed_mps, kappa_1pm, limit_elec_w, w):
     """Common scale factor k <= 1 for all tire forces w[FX] that respects the mechanical limit
     (sum F_x v) and the electrical one (DC power at the accumulator terminals, ``limit_elec_w``;
@@ -195,31 +234,28 @@ def power_scale(p, speed_mps, kappa_1pm, limit_elec_w, w):
             total += w[FX, i]
         k = mechanical_scale(total, speed_mps, p.pl_w)
     if limit_elec_w < math.inf:
-        a = 0.0
-        b = 0.0
-        c = 0.0
-        r = p.radius_m
-        for axle in range(2):
-            if p.driven[axle] == 0.0 or p.ideal[axle] != 0.0:
-                continue
-            n = p.gear[axle]
-            inv = 1.0 / p.eta_inv[axle]
-            t_per_f = r / (n * p.eta_trans[axle])
-            i, j = 2 * axle, 2 * axle + 1
-            if p.n_motors[axle] == 2.0:
-                for q in (i, j):
-                    wm = wheel_speed_mps(p, q, speed_mps, kappa_1pm) / r * n
-                    tm = w[FX, q] * t_per_f
-                    cur = tm / p.kt[axle]
-                    a += cur * cur * p.r_phase[axle] * inv
-                    b += tm * wm * inv
-                    c += p.ke[axle] * wm * p.i0[axle] * inv
-            else:
-                wm = speed_mps / r * n
-                tm = (w[FX, i] + w[FX, j]) * t_per_f
-                cur = tm / p.kt[axle]
-                a += cur * cur * p.r_phase[axle] * inv
-                b += tm * wm * inv
-                c += p.ke[axle] * wm * p.i0[axle] * inv
+        a, b, c = dc_power_quadratic(p, speed_mps, kappa_1pm, w, False)
         k = min(k, quadratic_scale(a, b, c, limit_elec_w))
     return k
+
+
+@jit_inline
+def regen_charge_scale(p, speed_mps, kappa_1pm, ocv, w):
+    """Scale k in [0, 1] for regenerating tire forces w[FX] (<= 0) so that the pack's charge
+    current stays within p.i_charge_max: the terminal power at that current is
+    P_min = -(OCV + I_max R) I_max, and k is the smaller root of a k^2 + b k + c = P_min
+    (``dc_power_quadratic``, regenerating; the charging power -P rises with k up to -b / 2a).
+    1 when the limit does not bind."""
+    if p.i_charge_max == math.inf:
+        return 1.0
+    i_max = p.i_charge_max
+    p_min = -(ocv + i_max * p.r_pack) * i_max
+    a, b, c = dc_power_quadratic(p, speed_mps, kappa_1pm, w, True)
+    if a + b + c >= p_min:
+        return 1.0
+    if c <= p_min:
+        return 0.0
+    if a <= 0.0:
+        return (p_min - c) / b
+    disc = b * b - 4.0 * a * (c - p_min)
+    return (-b - math.sqrt(max(disc, 0.0))) / (2.0 * a)

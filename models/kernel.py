@@ -67,11 +67,13 @@ class VehicleKernel(NamedTuple):
     ocv_cell: np.ndarray
     soc0: float
     soc_min: float
+    i_charge_max: float  # pack charge-current limit [A] (inf: none)
     # power limit
     pl_mode: int
     pl_w: float
     split_opt: bool
     regen: bool
+    regen_min_v: float  # no regeneration below this speed [m/s]
 
 
 def pack(v: Vehicle) -> VehicleKernel:
@@ -113,8 +115,10 @@ def pack(v: Vehicle) -> VehicleKernel:
         ocv_cell=np.asarray(acc.ocv_v if acc else [0.0, 0.0], dtype=np.float64),
         soc0=float(acc.initial_soc) if acc else 1.0,
         soc_min=float(acc.min_soc) if acc else 0.0,
+        i_charge_max=float(acc.max_charge_current_a) if acc else math.inf,
         pl_mode=_PL_CODES[v.power_limit.mode],
         pl_w=float(v.power_limit.effective_limit_w),
         split_opt=v.power_limit.split == SplitStrategy.optimal,
         regen=bool(v.regen_enabled),
+        regen_min_v=float(v.regen_min_speed_mps),
     )

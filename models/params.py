@@ -100,6 +100,9 @@ class Accumulator:
     ocv_v: list[float] = field(default_factory=lambda: [3.0, 3.45, 3.6, 3.75, 3.95, 4.05, 4.2])
     initial_soc: float = 1.0
     min_soc: float = 0.05
+    # largest charge (regeneration) current per cell [A], from the cell datasheet; None: only the
+    # motors limit regeneration
+    cell_max_charge_current_a: Optional[float] = None
 
     @property
     def resistance_ohm(self) -> float:
@@ -108,6 +111,13 @@ class Accumulator:
     @property
     def capacity_ah(self) -> float:
         return self.cells_parallel * self.cell_capacity_ah
+
+    @property
+    def max_charge_current_a(self) -> float:
+        """Pack charge-current limit [A] = N_p x cell limit (inf when not given)."""
+        if self.cell_max_charge_current_a is None:
+            return math.inf
+        return self.cells_parallel * self.cell_max_charge_current_a
 
 
 @dataclass
@@ -156,6 +166,8 @@ class Vehicle:
     accumulator: Optional[Accumulator] = None
     power_limit: PowerLimit = field(default_factory=PowerLimit)
     regen_enabled: bool = False
+    # no regeneration below this speed (FSAE EV.3.3.3: not between 0 and 5 km/h)
+    regen_min_speed_mps: float = 5.0 / 3.6
     provenance: Optional[dict[str, Any]] = None  # calibrated sets: test day, data hashes, fits
 
     def validate(self) -> "Vehicle":
@@ -163,7 +175,8 @@ class Vehicle:
         _check_positive(self, "", ["mass_kg", "wheelbase_m", "track_front_m", "track_rear_m",
                                    "tire_radius_m", "mu_long", "mu_lat", "reference_load_n",
                                    "frontal_area_m2", "air_density_kgpm3"])
-        _check_nonneg(self, "", ["cg_height_m", "c_df", "c_d", "rolling_resistance"])
+        _check_nonneg(self, "", ["cg_height_m", "c_df", "c_d", "rolling_resistance",
+                                 "regen_min_speed_mps"])
         _check_fraction(self, "", ["swd", "cp"])
         if self.lltd_front is not None:
             _check_fraction(self, "", ["lltd_front"])
@@ -256,6 +269,8 @@ def _validate_accumulator(acc: Accumulator) -> None:
         if not (isinstance(v, int) and v >= 1):
             _fail(p + n, v, "an integer >= 1")
     _check_positive(acc, p, ["cell_resistance_ohm", "cell_capacity_ah"])
+    if acc.cell_max_charge_current_a is not None:
+        _check_positive(acc, p, ["cell_max_charge_current_a"])
     if len(acc.ocv_soc) != len(acc.ocv_v) or len(acc.ocv_soc) < 2:
         _fail(p + "ocv_soc", acc.ocv_soc, f"at least 2 points and as many as ocv_v ({len(acc.ocv_v)})")
     if any(b <= a for a, b in zip(acc.ocv_soc, acc.ocv_soc[1:])):

@@ -59,3 +59,4 @@ power_limit:
   software_limit_w: null
   split: proportional
 regen_enabled: false
+regen_min_speed_mps: 1.3889   # FSAE EV.3.3.3: no regeneration between 0 and 5 km/h

@@ -62,9 +62,11 @@ accumulator:
   ocv_v: [3.0, 3.45, 3.6, 3.75, 3.95, 4.05, 4.2]   # chosen: generic NMC cell curve
   initial_soc: 1.0
   min_soc: 0.05
+  cell_max_charge_current_a: 6.0   # chosen: 2C charge of the 3 Ah cell (only with regen)
 power_limit:
   mode: electrical
   limit_w: 80000.0
   software_limit_w: null
   split: optimal           # guide, "Optimal Split": minimise joule losses at the electrical limit
 regen_enabled: false
+regen_min_speed_mps: 1.3889   # FSAE EV.3.3.3: no regeneration between 0 and 5 km/h

@@ -21,7 +21,10 @@ axle follows ``lltd_front``, and the pack's SOC is frozen within one pass of the
 4. An energy pass then walks the profile in order: the tractive force
    the profile needs, F = m a + drag + rolling + m g sin(grade), is shared among the driven tires in
    proportion to what each can give (the guide's rule) and turned into motor currents, losses, DC
-   power, pack current, voltage and SOC (coulomb counting).
+   power, pack current, voltage and SOC (coulomb counting). With ``regen_enabled`` the braking
+   force is shared the same way among the motors (the friction brakes take what they cannot),
+   above ``regen_min_speed_mps`` (FSAE EV.3.3.3: none below 5 km/h) and within the pack's charge
+   current limit (``accumulator.cell_max_charge_current_a`` x N_p, ``drive.regen_charge_scale``).
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ from models.jit import jit, jit_inline
 from models.accumulator import ocv_v, pack_current_a
 from models.aero import downforce_n, drag_n
 from models.drive import (FX, FY, FZ, GRIP, I_PHASE, MOTOR, N_WORK_ROWS, P_DC, P_LOSS, T_MOTOR,
-                          W_MOTOR, grip_capacity, motor_caps, motor_states)
+                          W_MOTOR, grip_capacity, motor_caps, motor_states, regen_charge_scale)
 from models.kernel import MODEL_CODES, VehicleKernel, pack
 from models.params import G_MPS2, Vehicle
 from models.solvers.quasi_static import max_accel, max_decel
@@ -325,10 +328,15 @@ def energy_pass(p, model, kappa, grade, ds, closed, v, vc, fx_full, full, v_next
             else:
                 deficit = 0.0
                 regen = 0.0
-                if p.regen and cap_total > 0.0:
+                if p.regen and cap_total > 0.0 and vi >= p.regen_min_v:
                     share = min(-f_req / cap_total, 1.0)
                     for q in range(4):
                         w[FX, q] *= -share
+                    if elec:  # within the pack's charge-current limit
+                        k_chg = regen_charge_scale(p, vi, kappa[i], ocv, w)
+                        for q in range(4):
+                            w[FX, q] *= k_chg
+                    for q in range(4):
                         regen -= w[FX, q]
                 else:
                     for q in range(4):
