@@ -53,7 +53,9 @@ stages:
   simulate:
     foreach: ${testdays}
     do:
-      cmd: python -m pipelines.simulate --testday ${item} --out outputs
+      cmd: python -m pipelines.simulate --testday ${item} --out outputs --params params.yaml
+      params:
+        - simulate
       deps:
         - conf/vehicle/calibrated/${item}.yaml
         - conf/vehicle/wr217e.yaml

@@ -11,3 +11,20 @@ calibration:
     min_current_a: null
   current_limit:
     continuous_s: null
+
+# Simulation knobs of the simulate stage (`dvc exp run -S simulate.endurance.software_limit_w=35000`,
+# `-S simulate.vehicle.mass_kg=290`): Hydra overrides of conf/sim.yaml for both the design and the
+# calibrated vehicle (pipelines/simulate.py: sim_overrides); null = the config's own value.
+simulate:
+  model: null              # point_mass | bicycle | two_track
+  ds_m: null               # lap events' distance grid [m]
+  accel:
+    dt_s: null
+  autocross:
+    track: null            # a bundled track (data/tracks) or conf/track/<name>
+  endurance:
+    track: null
+    distance_km: null
+    software_limit_w: null # conf/event/endurance.yaml: 40 kW
+  vehicle:                 # any vehicle parameter, nested as in conf/vehicle/*.yaml
+    mass_kg: null
