@@ -88,6 +88,7 @@ def lap_summary(res, vehicle: Vehicle, event: str) -> dict:
         "mean_elec_power_kw": (float(sum(res.lap_energy_terminal_wh) * 3.6 / res.time_s)
                                if elec else None),
         "soc_end": res.soc_end if elec else None,
+        "min_soc_distance_m": res.min_soc_distance_m,
         "min_pack_voltage_v": float(np.nanmin(c["pack_voltage_v"])) if elec else None,
         "peak_tire_torque_nm": {k: float((c[f"fx_n_{k}"] * r).max()) for k in TIRES},
         "peak_tire_power_kw": {k: float((c[f"fx_n_{k}"] * v).max() / 1e3) for k in TIRES},

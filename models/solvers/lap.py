@@ -435,6 +435,8 @@ class LapResult:
     soc_end: float
     profiles_computed: int = 1
     warnings: list[str] = field(default_factory=list)
+    # distance [m] from the start at which SOC first fell below the pack's min_soc (None: never)
+    min_soc_distance_m: float | None = None
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.columns[key]
@@ -546,13 +548,21 @@ def run_laps(vehicle: Vehicle, track: Track, n_laps: int = 1, v_start_mps: float
         lap_e_cell.append((e_cell_new - e_cell) / 3600.0)
         t, e_term, e_cell = t_end, e_term_new, e_cell_new
         worst = max(worst, deficit)
-        if elec and soc < vehicle.accumulator.min_soc and not warnings:
-            warnings.append(f"pack runs out: SOC {soc:.3f} < min_soc "
-                            f"{vehicle.accumulator.min_soc} at the end of lap {lap + 1}")
     cols = {name: out[:, c] for c, name in enumerate(column_names())}  # views of one buffer
     cols["distance_m"] = cols["distance_m"] + np.repeat(np.arange(n_laps) * track.length_m, n)
+    empty_at = None
+    if elec:
+        below = np.flatnonzero(cols["soc"] < vehicle.accumulator.min_soc)
+        if below.size:
+            j = int(below[0])
+            empty_at = float(cols["distance_m"][j])
+            warnings.append(
+                f"pack runs out: SOC falls below min_soc {vehicle.accumulator.min_soc} at "
+                f"{empty_at:.0f} m (lap {int(cols['lap'][j])} of {n_laps}); SOC at the end "
+                f"{soc:.3f}. Past that point the pack is assumed to keep delivering at the OCV of "
+                "its lowest table point, which no BMS would allow")
     return LapResult(columns=cols, track=track.name, closed=track.closed, lap_times_s=lap_times,
                      lap_energy_terminal_wh=lap_e_term, lap_energy_cells_wh=lap_e_cell,
                      nonconverged=int(bad), max_drive_deficit_n=float(worst),
                      has_electrical=elec, soc_end=float(soc), profiles_computed=profiles,
-                     warnings=warnings)
+                     warnings=warnings, min_soc_distance_m=empty_at)

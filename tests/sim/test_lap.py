@@ -86,6 +86,13 @@ def test_pack_running_out_warns():
     car = load_vehicle("wr217e", ["accumulator.cell_capacity_ah=0.3"])
     res = run_laps(car, load_track("fsae_autocross"), n_laps=5)
     assert any("runs out" in w for w in res.warnings)
+    # the distance where it ran out is where the SOC trace crosses min_soc, within the lap run
+    d = res.min_soc_distance_m
+    assert d is not None and 0.0 < d < res["distance_m"][-1]
+    soc = res["soc"]
+    j = int(np.searchsorted(res["distance_m"], d))
+    assert soc[j] < car.accumulator.min_soc <= soc[j - 1]
+    assert run_laps(load_vehicle("wr217e"), load_track("fsae_autocross")).min_soc_distance_m is None
 
 
 def test_pack_that_cannot_supply_the_limit_is_rejected():
