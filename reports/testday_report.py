@@ -15,10 +15,7 @@ error propagates (the stage fails rather than reporting less silently).
 
 from __future__ import annotations
 
-import base64
 import datetime as dt
-import html
-import io
 import json
 import logging
 import math
@@ -32,58 +29,14 @@ from models.params import Vehicle, replace_path, replace_paths, vehicle_from_con
 from pipelines.ingest.store import load_run, read_metadata
 from pipelines.ingest.testday import ID_RE
 from reports import lap_band, lost_torque, reality
+from reports.html import (e as _e, fig as _fig, img_bytes as _img_bytes, missing as _missing,
+                          num as _num, table as _table)
 
 log = logging.getLogger("lapcal.report")
 
 
 class MissingInput(Exception):
     """An input of one section does not exist (the report notes it and goes on)."""
-
-
-def _e(value) -> str:
-    """Escaped text of anything (None as an em dash)."""
-    if value is None:
-        return "—"
-    return html.escape(str(value), quote=True)
-
-
-def _num(value, digits: int = 4) -> str:
-    if value is None:
-        return "—"
-    if isinstance(value, bool):
-        return _e(value)
-    if isinstance(value, (int, np.integer)):
-        return _e(int(value))
-    if isinstance(value, (float, np.floating)):
-        v = float(value)
-        if not math.isfinite(v):
-            return _e(v)
-        return _e(f"{v:.{digits}g}")
-    return _e(value)
-
-
-def _table(headers: list[str], rows: list[list], cls: str = "") -> str:
-    """An HTML table; every header and cell escaped (numbers formatted by _num)."""
-    head = "".join(f"<th>{_e(h)}</th>" for h in headers)
-    body = "".join("<tr>" + "".join(f"<td>{_num(c)}</td>" for c in r) + "</tr>" for r in rows)
-    return f'<table class="{_e(cls)}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
-
-
-def _img_bytes(png: bytes, alt: str) -> str:
-    return (f'<img alt="{_e(alt)}" src="data:image/png;base64,'
-            f'{base64.b64encode(png).decode("ascii")}">')
-
-
-def _fig(fig, alt: str) -> str:
-    import matplotlib.pyplot as plt
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
-    return _img_bytes(buf.getvalue(), alt)
-
-
-def _missing(what: str, why) -> str:
-    return f'<p class="missing">Not available: {_e(what)} — {_e(why)}</p>'
 
 
 @dataclass
