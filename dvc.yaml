@@ -98,6 +98,23 @@ stages:
             y: mean_mps
             cache: false
 
+  trend:
+    # every calibrated test day side by side, and what moved between consecutive days
+    cmd: lapcal-trend --calibrated data/calibrated --catalog data/catalog.duckdb --out reports/trend
+    deps:
+      - data/calibrated
+      - data/catalog.duckdb
+      - reports/trend.py
+      - reports/html.py
+      - pipelines/trend.py
+    outs:
+      - reports/trend/index.html
+      - reports/trend/trend.csv:
+          cache: false
+    metrics:
+      - reports/trend/changes.json:
+          cache: false
+
   accel:
     foreach: [wr217e, traction_limit, traction_limit_80kw]
     do:

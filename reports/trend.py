@@ -1,0 +1,198 @@
+"""Calibrated parameters across test days: what moved from one day to the next, with uncertainty.
+
+    days = load_days(calibrated_root, catalog_path)      # every data/calibrated/<day>/, by date
+    table = trend_table(days)                            # one row per (parameter, day)
+    changes = day_to_day_changes(days, k_sigma=3.0)      # consecutive days' estimates compared
+    build_trend_report(calibrated_root, catalog_path, out_dir)
+        -> out_dir/{index.html, trend.csv, changes.json}
+
+A change is two consecutive days' ``ok`` estimates of one parameter that differ by more than
+``k_sigma`` combined standard errors (``calibration.results.compare``: z = (a - b) / sqrt(se_a^2 +
+se_b^2)); a day where the fit was not ok breaks the chain for that parameter (nothing is compared
+across a day that did not observe it), and the table says why. Non-numeric fits (``regen_enabled``)
+are listed, not compared. The day order is the catalog's test-day date, then the folder name.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from calibration.results import Agreement, FitResult, FitStatus, compare
+from reports.html import e, fig, missing, table
+
+TREND_COLUMNS = ["parameter", "testday", "date", "value", "unit", "std_error", "ci_low",
+                 "ci_high", "status", "reason"]
+
+
+@dataclass(frozen=True)
+class DayCalibration:
+    """One test day's calibration: its fits as ``FitResult`` (numeric) and the raw records."""
+
+    testday: str
+    date: str | None
+    fits: dict[str, FitResult]
+    records: dict[str, dict]
+
+
+def _fit_from_record(name: str, rec: dict) -> FitResult | None:
+    """A FitResult from a calibration.json record; None for a non-numeric fit."""
+    value = rec.get("value")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    status = FitStatus(rec.get("status", "not_observed"))
+    se = rec.get("std_error")
+    ci = rec.get("ci") or (math.nan, math.nan)
+    reason = rec.get("reason") or ("" if status == FitStatus.OK else "no reason recorded")
+    return FitResult(name=name, value=float(value) if status == FitStatus.OK else math.nan,
+                     unit=rec.get("unit") or "", status=status, reason=reason,
+                     std_error=math.nan if se is None else float(se),
+                     ci=(float(ci[0]), float(ci[1])), n_samples=int(rec.get("n_samples") or 0),
+                     method=rec.get("method") or "")
+
+
+def _catalog_dates(catalog_path: Path | None) -> dict[str, str]:
+    if catalog_path is None or not Path(catalog_path).is_file():
+        return {}
+    import duckdb
+    con = duckdb.connect(str(catalog_path), read_only=True)
+    try:
+        rows = con.execute("SELECT testday, date FROM testdays").fetchall()
+    finally:
+        con.close()
+    return {str(t): (None if d is None else str(d)) for t, d in rows}
+
+
+def load_days(calibrated_root: Path, catalog_path: Path | None = None) -> list[DayCalibration]:
+    """Every ``<calibrated_root>/<day>/calibration.json``, ordered by the catalog's test-day date
+    (days the catalog does not know sort last, by name). A malformed file raises naming it."""
+    dates = _catalog_dates(catalog_path)
+    days = []
+    for path in sorted(Path(calibrated_root).glob("*/calibration.json")):
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+            records = doc["fits"]
+            if not isinstance(records, dict):
+                raise TypeError("'fits' is not a mapping")
+            fits = {}
+            for name, rec in records.items():
+                fit = _fit_from_record(name, rec)
+                if fit is not None:
+                    fits[name] = fit
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ValueError(f"{path}: not a lapcal calibration result ({exc})") from exc
+        day = str(doc.get("test_day") or path.parent.name)
+        days.append(DayCalibration(day, dates.get(day), fits, records))
+    return sorted(days, key=lambda d: (d.date is None, d.date or "", d.testday))
+
+
+def trend_table(days: list[DayCalibration]) -> pd.DataFrame:
+    """Long table, one row per (parameter, day), in day order (``TREND_COLUMNS``)."""
+    rows = []
+    for d in days:
+        for name, rec in d.records.items():
+            fit = d.fits.get(name)
+            ok = fit is not None and fit.ok
+            ci = fit.ci if ok else (math.nan, math.nan)
+            rows.append({"parameter": name, "testday": d.testday, "date": d.date,
+                         "value": fit.value if ok else (rec.get("value") if fit is None else
+                                                        math.nan),
+                         "unit": rec.get("unit") or "",
+                         "std_error": fit.std_error if ok else math.nan,
+                         "ci_low": ci[0], "ci_high": ci[1],
+                         "status": str(rec.get("status", "")), "reason": rec.get("reason") or ""})
+    return pd.DataFrame(rows, columns=TREND_COLUMNS)
+
+
+def day_to_day_changes(days: list[DayCalibration], k_sigma: float = 3.0) -> list[Agreement]:
+    """Each numeric parameter's consecutive pair of days compared (``compare``); pairs where
+    either day is not ok come back with status not_observed and the reason."""
+    out = []
+    for prev, cur in zip(days, days[1:]):
+        for name in sorted(set(prev.fits) & set(cur.fits)):
+            out.append(compare(prev.fits[name], cur.fits[name], k_sigma=k_sigma,
+                               name=f"{name}: {prev.testday} -> {cur.testday}"))
+    return out
+
+
+def trend_figure(table_df: pd.DataFrame, max_panels: int = 12):
+    """Error-bar panels (value and CI per day) of the parameters that were ok on some day."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    ok = table_df[table_df["status"] == "ok"]
+    params = [p for p in dict.fromkeys(ok["parameter"]) if pd.api.types.is_number(
+        ok.loc[ok["parameter"] == p, "value"].iloc[0])][:max_panels]
+    days = list(dict.fromkeys(table_df["testday"]))
+    if not params:
+        return None
+    ncol = 3
+    nrow = math.ceil(len(params) / ncol)
+    figure, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 2.6 * nrow), squeeze=False)
+    for ax, p in zip(axes.flat, params):
+        sub = ok[ok["parameter"] == p]
+        x = [days.index(t) for t in sub["testday"]]
+        val = sub["value"].astype(float)
+        lo = (val - sub["ci_low"].astype(float)).clip(lower=0).fillna(0)
+        hi = (sub["ci_high"].astype(float) - val).clip(lower=0).fillna(0)
+        ax.errorbar(x, val, yerr=[lo, hi], fmt="o-", capsize=3)
+        ax.set_title(f"{p} [{sub['unit'].iloc[0]}]", fontsize=8)
+        ax.set_xticks(range(len(days)))
+        ax.set_xticklabels(days, fontsize=7, rotation=30)
+        ax.tick_params(axis="y", labelsize=7)
+    for ax in list(axes.flat)[len(params):]:
+        ax.set_visible(False)
+    figure.tight_layout()
+    return figure
+
+
+def build_trend_report(calibrated_root: Path, catalog_path: Path | None, out_dir: Path,
+                       k_sigma: float = 3.0) -> dict:
+    """Write ``index.html`` (table, changes, figure), ``trend.csv`` and ``changes.json`` (the
+    parameters that moved, for ``dvc metrics``) into out_dir; returns the changes document."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    days = load_days(calibrated_root, catalog_path)
+    tab = trend_table(days)
+    tab.to_csv(out_dir / "trend.csv", index=False)
+    changes = day_to_day_changes(days, k_sigma)
+    moved = [c for c in changes if c.status == FitStatus.OK and not c.agree]
+    doc = {"testdays": [d.testday for d in days], "k_sigma": k_sigma,
+           "compared": sum(c.status == FitStatus.OK for c in changes),
+           "changed": [{"parameter": c.a, "between": c.name.split(": ", 1)[1],
+                        "difference": c.difference, "std_error": c.std_error,
+                        "z": c.z if math.isfinite(c.z) else None}
+                       for c in moved]}
+    (out_dir / "changes.json").write_text(json.dumps(doc, indent=2, allow_nan=False))
+    parts = [f"<h1>Calibration across test days</h1><p>Test days in date order: "
+             f"{e(', '.join(doc['testdays']) or 'none')}. A change is a difference of more than "
+             f"{e(k_sigma)} combined standard errors between consecutive days.</p>"]
+    if len(days) < 2:
+        parts.append(missing("day-to-day changes", f"{len(days)} calibrated test day(s); "
+                             "a trend needs at least two"))
+    else:
+        parts.append("<h2>Changes</h2>" + (table(
+            ["parameter", "between", "difference", "std. error", "z"],
+            [[c["parameter"], c["between"], c["difference"], c["std_error"], c["z"]]
+             for c in doc["changed"]]) if moved else "<p>No parameter moved.</p>"))
+        skipped = [c for c in changes if c.status != FitStatus.OK]
+        if skipped:
+            parts.append("<h3>Not compared</h3>" + table(
+                ["pair", "why"], [[c.name, c.reason] for c in skipped]))
+    figure = trend_figure(tab) if days else None
+    if figure is not None:
+        parts.append("<h2>Estimates per day (95 % CI)</h2>" + fig(figure, "parameter trend"))
+    parts.append("<h2>All estimates</h2>" + table(
+        ["parameter", "test day", "date", "value", "unit", "std. error", "CI low", "CI high",
+         "status", "reason"], tab.values.tolist()))
+    html_doc = ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>lapcal trend</title>"
+                "<style>body{font-family:sans-serif;max-width:1200px;margin:auto}"
+                "table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;"
+                "padding:2px 6px}.missing{color:#a40}</style></head><body>"
+                + "".join(parts) + "</body></html>")
+    (out_dir / "index.html").write_text(html_doc, encoding="utf-8")
+    return doc
