@@ -73,6 +73,8 @@ METRICS = (
            _field("energy_terminal_kwh"), 0.0),
     Metric("endurance_mean_elec_power_kw", "Endurance mean electrical power", "kW", "endurance",
            _field("mean_elec_power_kw")),
+    Metric("endurance_soc_end", "Pack SOC at the end of the endurance", "-", "endurance",
+           _field("soc_end")),
 )
 
 
@@ -115,4 +117,24 @@ def effects_text(rows: list[Row]) -> list[str]:
         word = "increased" if r.delta > 0 else "decreased" if r.delta < 0 else "unchanged"
         change = f" by {abs(r.delta_pct):.1f} %" if r.delta != 0 else ""
         out.append(f"{r.label} {word}{change} ({r.design:.4g} → {r.calibrated:.4g} {r.unit})")
+    return out
+
+
+def endurance_verdict(summaries: dict[str, dict[str, dict]]) -> list[str]:
+    """Whether each simulated car finishes the endurance on its pack (the guide: "the car still
+    would have been able to finish an endurance"): from the endurance summary's
+    ``min_soc_distance_m`` (None: SOC never fell below the pack's min_soc) and ``soc_end``."""
+    out = []
+    for kind in KINDS:
+        s = summaries.get(kind, {}).get("endurance")
+        if s is None or s.get("soc_end") is None:
+            continue
+        where = s.get("min_soc_distance_m")
+        if where is None:
+            out.append(f"The {kind} car finishes the endurance on its pack "
+                       f"(SOC at the end {float(s['soc_end']):.3f}).")
+        else:
+            out.append(f"The {kind} car's pack falls below its min_soc at "
+                       f"{float(where):,.0f} m of {float(s['distance_m']):,.0f} m: it would not "
+                       "finish the endurance.")
     return out

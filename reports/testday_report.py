@@ -140,7 +140,8 @@ def section_reality(inp: ReportInputs, summaries: dict) -> tuple[str, dict]:
                  [[r.label, r.event, r.unit, r.design, r.calibrated, r.delta,
                    None if r.delta_pct is None else round(r.delta_pct, 2),
                    None if r.guide_pct is None else round(r.guide_pct, 1)] for r in rows])
-    effects = "".join(f"<li>{_e(t)}</li>" for t in reality.effects_text(rows))
+    effects = "".join(f"<li>{_e(t)}</li>" for t in reality.effects_text(rows)
+                      + reality.endurance_verdict(summaries))
     missing = [f"{k}/{ev}" for k in reality.KINDS for ev in reality.EVENTS
                if ev not in summaries.get(k, {})]
     note = (f'<p class="missing">No simulate output for: {_e(", ".join(missing))}</p>'

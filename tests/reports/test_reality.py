@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from reports.reality import effects_text, load_summaries, reality_table
+from reports.reality import effects_text, endurance_verdict, load_summaries, reality_table
 from tests.reports.conftest import write_summaries
 
 
@@ -49,3 +49,17 @@ def test_missing_events_give_none_and_no_effect_line(tmp_path, design, weak, tra
     text = effects_text(list(rows.values()))
     assert any(t.startswith("Accel time (75 m) increased by") for t in text)
     assert not any("Autocross" in t for t in text)
+
+
+def test_endurance_verdict_says_whether_the_pack_lasts():
+    lasts = {"soc_end": 0.21, "min_soc_distance_m": None, "distance_m": 21986.0}
+    short = {"soc_end": -0.04, "min_soc_distance_m": 18400.0, "distance_m": 21986.0}
+    text = endurance_verdict({"design": {"endurance": lasts}, "calibrated": {"endurance": short}})
+    assert text[0] == "The design car finishes the endurance on its pack (SOC at the end 0.210)."
+    assert text[1].startswith("The calibrated car's pack falls below its min_soc at 18,400 m")
+    assert endurance_verdict({"design": {"accel": {}}}) == []
+
+
+def test_endurance_soc_row(rows):
+    r = rows["endurance_soc_end"]
+    assert 0.0 < r.calibrated < 1.0 and 0.0 < r.design < 1.0
