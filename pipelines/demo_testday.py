@@ -175,6 +175,9 @@ def dyno_schedule(m: MotorTruth) -> list[tuple[float, float, float, float]]:
     return segs
 
 
+VOLTAGE_ITERATIONS, VOLTAGE_DAMPING, VOLTAGE_TOLERANCE_V = 200, 0.5, 1e-6
+
+
 def simulate_dyno(m: MotorTruth, pack: PackTruth, measured_at: str, rng: np.random.Generator,
                   sensors: DynoSensors = DynoSensors(), soc0: float = 0.92, ambient_c: float = 24.0) -> pd.DataFrame:
     """One dyno run at the log rate: canonical dyno channels (+ ``wheel_speed_rpm`` when
@@ -194,10 +197,12 @@ def simulate_dyno(m: MotorTruth, pack: PackTruth, measured_at: str, rng: np.rand
     # the dyno's speed loop holds speed within a few rpm
     speed_rpm = speed_rpm + first_order_lag(rng.normal(0.0, 4.0, n), 0.05, dt_s)
     omega = np.maximum(speed_rpm, 0.0) * 2 * np.pi / 60
-    # voltage: iterate once on the pack sag (the current that flows depends on the DC voltage)
-    soc = np.full(n, soc0)
-    v_dc = pack.ocv_v(soc0) * np.ones(n)
-    for _ in range(2):
+    # voltage: the current that flows depends on the DC voltage and the pack sag on the current,
+    # solved together by damped fixed-point iteration. Undamped, the voltage-limited samples
+    # oscillate (loop gain ~1: +1 V gives ~+24 A rear, whose sag takes ~1 V back), which left
+    # the logged V_dc volts away from the V_dc that set the current.
+    v_dc = pack.ocv_v(soc0) * np.ones(n)  # the DC voltage the current sees
+    for _ in range(VOLTAGE_ITERATIONS):
         e_ll = m.kt_nm_per_a * omega / np.sqrt(3.0)
         v_avail = v_dc / np.sqrt(2.0)
         i_volt = np.maximum(0.0, (v_avail - e_ll) / (np.sqrt(3.0) * m.phase_resistance_ohm + 0.004))
@@ -210,9 +215,14 @@ def simulate_dyno(m: MotorTruth, pack: PackTruth, measured_at: str, rng: np.rand
         p_in = t_em * omega + p_joule  # electrical power into the motor, W (T_em w includes speed losses)
         p_dc = np.where(p_in > 0, p_in / m.inverter_efficiency, 0.0) + 15.0  # + controller standby
         # pack sag and SOC (coulomb counting)
-        v_dc, i_dc = pack.terminal(soc0, p_dc)
+        _, i_dc = pack.terminal(soc0, p_dc)
         soc = soc0 - np.cumsum(i_dc) * dt_s / (pack.capacity_ah * 3600.0)
-        v_dc = pack.ocv_v(soc) - pack.resistance_ohm * i_dc
+        v_sag = pack.ocv_v(soc) - pack.resistance_ohm * i_dc
+        if np.max(np.abs(v_sag - v_dc)) < VOLTAGE_TOLERANCE_V:
+            break
+        v_dc = v_dc + VOLTAGE_DAMPING * (v_sag - v_dc)
+    else:
+        raise RuntimeError(f"{m.axle} dyno run: DC voltage and current did not converge")
     # winding temperature: C dT/dt = P_loss - (T - T_amb) / R_th
     p_loss = p_joule + t_loss * omega
     a = dt_s / (m.thermal_capacity_j_per_k * m.thermal_resistance_k_per_w)
