@@ -55,13 +55,13 @@ def motor_caps(p, speed_mps, kappa_1pm, v_dc, w):
                 for k in (i, j):
                     wm = wheel_speed_mps(p, k, speed_mps, kappa_1pm) / r * n
                     t = torque_limit_nm(p.kt[axle], p.i_max[axle], p.p_max[axle], p.ke[axle],
-                                        p.r_phase[axle], p.w_max[axle], p.flux_weak[axle] != 0.0,
+                                        p.r_bemf[axle], p.w_max[axle], p.flux_weak[axle] != 0.0,
                                         wm, v_dc)
                     w[MOTOR, k] = t * ratio
             else:
                 wm = speed_mps / r * n
                 t = torque_limit_nm(p.kt[axle], p.i_max[axle], p.p_max[axle], p.ke[axle],
-                                    p.r_phase[axle], p.w_max[axle], p.flux_weak[axle] != 0.0,
+                                    p.r_bemf[axle], p.w_max[axle], p.flux_weak[axle] != 0.0,
                                     wm, v_dc)
                 w[MOTOR, i] = 0.5 * t * ratio
                 w[MOTOR, j] = 0.5 * t * ratio
@@ -81,7 +81,7 @@ def voltage_binds(p, speed_mps, kappa_1pm, v_dc):
             i_cap = p.i_max[axle]
             if p.p_max[axle] > 0.0 and wm > 0.0:
                 i_cap = min(i_cap, p.p_max[axle] / wm / p.kt[axle])
-            if p.ke[axle] * wm + i_cap * p.r_phase[axle] >= v_dc:
+            if p.ke[axle] * wm + i_cap * p.r_bemf[axle] >= v_dc:
                 return True
     return False
 

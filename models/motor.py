@@ -4,8 +4,10 @@ Selection" and "Accumulator Energy Determination").
 Envelope at motor speed omega [rad/s] and DC-link voltage V_dc [V]:
     T <= Kt * I_max                         controller phase-current limit (RMS)
     T <= P_peak / omega                     peak power, where given
-    no flux weakening:   I <= (V_dc - ke omega) / R_phase   (back-EMF limit; hard stop at
-                         omega = V_dc / ke when R_phase = 0)
+    no flux weakening:   I <= (V_dc - ke omega) / R_bemf    (back-EMF limit; hard stop at
+                         omega = V_dc / ke when R_bemf = 0). R_bemf is the back-EMF line's
+                         resistance (Motor.r_back_emf_ohm: back_emf_resistance_ohm, else the
+                         phase resistance), not necessarily the loss resistance below
     flux weakening:      T <= Kt I_max * omega_base / omega above omega_base = V_dc / ke
     T = 0 at and above max speed.
 Losses (guide):  P_loss = I_phase^2 R_phase + V_backEMF I_0,  V_backEMF = ke omega.
@@ -15,9 +17,10 @@ from models.jit import jit_inline
 
 
 @jit_inline
-def torque_limit_nm(kt, i_max_a, p_max_w, ke, r_phase_ohm, w_max_radps, flux_weakening,
+def torque_limit_nm(kt, i_max_a, p_max_w, ke, r_bemf_ohm, w_max_radps, flux_weakening,
                     w_radps, v_dc_v):
-    """Largest motoring torque [Nm] available at speed w_radps >= 0 with DC voltage v_dc_v."""
+    """Largest motoring torque [Nm] available at speed w_radps >= 0 with DC voltage v_dc_v;
+    ``r_bemf_ohm`` is the back-EMF line's resistance (``Motor.r_back_emf_ohm``)."""
     w = abs(w_radps)
     if w >= w_max_radps:
         return 0.0
@@ -30,8 +33,8 @@ def torque_limit_nm(kt, i_max_a, p_max_w, ke, r_phase_ohm, w_max_radps, flux_wea
     if flux_weakening:
         if w > w_base:
             t = min(t, kt * i_max_a * w_base / w)
-    elif r_phase_ohm > 0.0:
-        i_volt = (v_dc_v - ke * w) / r_phase_ohm
+    elif r_bemf_ohm > 0.0:
+        i_volt = (v_dc_v - ke * w) / r_bemf_ohm
         if i_volt < 0.0:
             i_volt = 0.0
         t = min(t, kt * i_volt)

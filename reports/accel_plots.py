@@ -80,7 +80,7 @@ def write_accel_plots(res: AccelResult, vehicle: Vehicle, out_dir: Path) -> list
         v_dc = float(np.nanmax(c["ocv_v"])) if res.has_electrical else 1e9
         w_wheel = np.linspace(0, wheel_rpm.max() * 1.2 * np.pi / 30.0, 200)
         env = [torque_limit_nm(m.kt_nm_per_a, m.phase_current_limit_a, m.peak_power_w or 0.0,
-                               m.ke, m.phase_resistance_ohm, m.max_speed_rpm * np.pi / 30,
+                               m.ke, m.r_back_emf_ohm, m.max_speed_rpm * np.pi / 30,
                                m.flux_weakening, ww * a.gear_ratio, v_dc)
                * a.gear_ratio * a.transmission_efficiency * (2 / a.motors) for ww in w_wheel]
         ax.plot(w_wheel * 30 / np.pi, env, color="k", ls=":" if axle == "front" else "-.",

@@ -75,7 +75,7 @@ def motor_envelope_nm(motor: Motor, speed_rpm, dc_voltage_v: float) -> np.ndarra
     w = np.asarray(speed_rpm, float) * RPM_TO_RADPS
     return np.array([torque_limit_nm(motor.kt_nm_per_a, motor.phase_current_limit_a,
                                      motor.peak_power_w or 0.0, motor.ke,
-                                     motor.phase_resistance_ohm,
+                                     motor.r_back_emf_ohm,
                                      motor.max_speed_rpm * RPM_TO_RADPS, motor.flux_weakening,
                                      float(wi), float(dc_voltage_v)) for wi in w])
 
