@@ -39,7 +39,7 @@ import pandas as pd
 
 from calibration.results import FitResult, FitStatus, not_observed, t_interval
 from calibration.robust_regression import lag1_autocorrelation
-from calibration.runs import as_frames, column, require
+from calibration.runs import as_frames, column, contiguous_runs, require
 from calibration.torque_constant import plateau_level
 
 UNIT = "A"
@@ -86,12 +86,6 @@ class CurrentLimitFit:
                      f"continuous [{self.continuous.status}]", fontsize=9)
         ax.legend(fontsize=7)
         return ax
-
-
-def _episodes(limited: np.ndarray) -> list[tuple[int, int]]:
-    """(start, stop) index pairs of contiguous True runs."""
-    d = np.diff(np.concatenate([[0], limited.astype(np.int8), [0]]))
-    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
 
 
 def _n_eff(x: np.ndarray) -> float:
@@ -157,7 +151,7 @@ def fit_current_limit(runs: Any, *, kt_design_nm_per_a: float | None = None,
         settle = _window_samples(t, settle_s)
         used = np.zeros(n, bool)
         clean = np.zeros(n, bool)  # limited, after settling
-        for a, b in _episodes(limited):
+        for a, b in contiguous_runs(limited):
             a2 = a + settle if has_cmd else a
             if a2 >= b or t[b - 1] - t[a2] < min_episode_s:
                 continue

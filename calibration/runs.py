@@ -137,6 +137,12 @@ def savgol_derivative(t_s: np.ndarray, x: np.ndarray, window_s: float = 0.1) -> 
     return savgol_filter(xf, w, 3, deriv=1, delta=dt)
 
 
+def contiguous_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) index pairs of the contiguous True runs of ``mask``."""
+    d = np.diff(np.concatenate([[0], np.asarray(mask).astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
+
+
 def dilate(mask: np.ndarray, t_s: np.ndarray, pad_s: float) -> np.ndarray:
     """Widen True regions of ``mask`` by ``pad_s`` seconds on both sides."""
     if pad_s <= 0 or not mask.any():

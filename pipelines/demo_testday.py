@@ -66,6 +66,17 @@ class MotorTruth:
     design_phase_current_limit_a: float
     design_transmission_efficiency: float
 
+    @property
+    def back_emf_ke_v_per_radps(self) -> float:
+        """ke of the simulator's back-EMF limit I = (V_dc - ke w)/R_v that this motor's
+        I_voltage = (V_dc/sqrt2 - Kt w/sqrt3)/(sqrt3 R + R_inv) is: sqrt(2/3) Kt."""
+        return float(np.sqrt(2.0 / 3.0) * self.kt_nm_per_a)
+
+    @property
+    def back_emf_resistance_ohm(self) -> float:
+        """R_v of that line: sqrt2 (sqrt3 R_phase + R_inv) (not the loss resistance 3 R_phase)."""
+        return float(np.sqrt(2.0) * (np.sqrt(3.0) * self.phase_resistance_ohm + INVERTER_RESISTANCE_OHM))
+
 
 @dataclass
 class PackTruth:
@@ -100,6 +111,8 @@ class PackTruth:
         i = (voc - np.sqrt(disc)) / (2 * r)
         return voc - r * i, i
 
+
+INVERTER_RESISTANCE_OHM = 0.004  # the inverter's drop in the voltage-limited current
 
 FRONT = MotorTruth(axle="front", kt_nm_per_a=0.100, phase_current_limit_a=200.0, gear_ratio=6.0,
                    transmission_efficiency=0.85, phase_resistance_ohm=0.030, no_load_current_a=1.5,
@@ -205,7 +218,8 @@ def simulate_dyno(m: MotorTruth, pack: PackTruth, measured_at: str, rng: np.rand
     for _ in range(VOLTAGE_ITERATIONS):
         e_ll = m.kt_nm_per_a * omega / np.sqrt(3.0)
         v_avail = v_dc / np.sqrt(2.0)
-        i_volt = np.maximum(0.0, (v_avail - e_ll) / (np.sqrt(3.0) * m.phase_resistance_ohm + 0.004))
+        i_volt = np.maximum(0.0, (v_avail - e_ll) / (np.sqrt(3.0) * m.phase_resistance_ohm
+                                                     + INVERTER_RESISTANCE_OHM))
         i_target = np.minimum.reduce([i_cmd, np.full(n, m.phase_current_limit_a), i_volt])
         i_ph = first_order_lag(i_target, sensors.current_loop_tau_s, dt_s)
         t_em = m.kt_nm_per_a * i_ph
@@ -852,7 +866,12 @@ def write_truth(path: Path, seed: int, pack: PackTruth, runs: dict, track_info: 
                           "phase_current_limit_note": "flat in time: the controller delivers it continuously "
                                                       "and never more (no pulse capability above it)",
                           "phase_resistance_ohm": m.phase_resistance_ohm, "no_load_current_a": m.no_load_current_a,
-                          "inverter_efficiency": m.inverter_efficiency},
+                          "inverter_efficiency": m.inverter_efficiency,
+                          "ke_v_per_radps": round(m.back_emf_ke_v_per_radps, 12),
+                          "back_emf_resistance_ohm": round(m.back_emf_resistance_ohm, 12),
+                          "back_emf_note": "the simulator's back-EMF line I = (V_dc - ke*w)/R_v that I_voltage "
+                                           "is: ke = sqrt(2/3)*Kt, R_v = sqrt2*(sqrt3*R_phase + R_inv); "
+                                           "the simulator's loss resistance is 3*R_phase (copper loss 3 I^2 R)"},
                 "design": {"kt_nm_per_a": m.design_kt_nm_per_a,
                            "phase_current_limit_a": m.design_phase_current_limit_a,
                            "transmission_efficiency": m.design_transmission_efficiency}}
@@ -867,7 +886,8 @@ def write_truth(path: Path, seed: int, pack: PackTruth, runs: dict, track_info: 
         "dyno": {"sensors": asdict(DynoSensors()), "runs": runs,
                  "model": "shaft torque = Kt*min(I_cmd, I_limit, I_voltage) - Kt*I0*tanh(w/5); hub torque = "
                           "G*eta*T (driving) or G*T/eta (dragged); P_dc = (T_em*w + 3 I^2 R)/eta_inv + 15 W; "
-                          "V_dc = OCV(SOC) - R_pack*I_dc; I_voltage = (V_dc/sqrt2 - Kt*w/sqrt3)/(sqrt3 R + 0.004)"},
+                          "V_dc = OCV(SOC) - R_pack*I_dc (solved with the current); "
+                          f"I_voltage = (V_dc/sqrt2 - Kt*w/sqrt3)/(sqrt3 R + {INVERTER_RESISTANCE_OHM})"},
         "track": track_info if track_info is not None else {"present": False, "reason":
                                                             "no lap-simulator trace given (lapcal-demo --track-channels)"},
     }

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
+from scipy.signal import lfilter
 
 RPM = 60.0 / (2.0 * np.pi)  # rad/s → rpm
 
@@ -269,3 +270,61 @@ def track_log(car: CarTruth, *, seed: int, duration_s: float = 300.0, rate_hz: f
     df.loc[out, "pack_voltage_v"] += rng.choice([-1, 1], out.sum()) * 15.0
     df["lap"] = (df["time_s"] // 80).astype(int) + 1
     return df
+
+
+def sweep_segments(currents_a=(100.0, 250.0), top_rpm: float = 9000.0, sweep_s: float = 30.0):
+    """(duration_s, rpm_start, rpm_end, current_cmd_a) of speed sweeps at constant commanded
+    current from 300 rpm up to ``top_rpm``, each followed by a coast-down at 0 A."""
+    segs = []
+    for i in currents_a:
+        segs += [(2.0, 300.0, 300.0, i), (sweep_s, 300.0, top_rpm, i),
+                 (1.5, top_rpm, top_rpm, 0.0), (6.0, top_rpm, 300.0, 0.0)]
+    return segs
+
+
+def back_emf_run(m: MotorTruth, *, seed: int, ke_v_per_radps: float, back_emf_resistance_ohm: float,
+                 segments=None, rate_hz: float = 100.0, sim_rate_hz: float = 1000.0,
+                 ocv_start_v: float = 122.0, ocv_drop_v: float = 3.0,
+                 pack_resistance_ohm: float = 0.035, tau_s: float = 0.003,
+                 current_noise_a: float = 0.4, speed_noise_rpm: float = 3.0,
+                 voltage_noise_v: float = 0.05, torque_noise_nm: float = 0.1) -> pd.DataFrame:
+    """Dyno speed sweeps into the back-EMF limit: the current is
+    ``min(I_cmd, limit, max(0, (V_dc − ke·ω)/R_v))`` through a first-order current loop, the DC
+    voltage sags on the current drawn (``V = OCV − R_pack · P_dc / V``, solved together) and the
+    OCV falls linearly by ``ocv_drop_v`` over the run (state of charge)."""
+    rng = np.random.default_rng(seed)
+    segs = sweep_segments() if segments is None else segments
+    dt = 1.0 / sim_rate_hz
+    rpm = np.concatenate([np.linspace(a, b, int(round(d * sim_rate_hz)), endpoint=False)
+                          for d, a, b, _ in segs])
+    i_cmd = np.concatenate([np.full(int(round(d * sim_rate_hz)), i) for d, _, _, i in segs])
+    n = rpm.size
+    w = rpm / RPM
+    ocv = ocv_start_v - ocv_drop_v * np.arange(n) / n
+    alpha = 1.0 - np.exp(-dt / tau_s)  # exact first-order step
+    v = ocv.copy()
+    for _ in range(200):
+        target = np.minimum(np.minimum(i_cmd, m.peak_limit_a),
+                            np.maximum(0.0, (v - ke_v_per_radps * w) / back_emf_resistance_ohm))
+        i = lfilter([alpha], [1.0, alpha - 1.0], target)  # current loop, from 0 A
+        p_dc = m.kt_nm_per_a * i * w + i**2 * m.phase_resistance_ohm + m.inverter_loss_w
+        v_sag = 0.5 * (ocv + np.sqrt(np.maximum(ocv**2 - 4.0 * pack_resistance_ohm * p_dc, 0.0)))
+        if np.max(np.abs(v_sag - v)) < 1e-7:
+            break
+        v = v + 0.5 * (v_sag - v)
+    else:
+        raise RuntimeError("synthetic back-EMF run: voltage did not converge")
+    i_dc = p_dc / v
+    keep = slice(0, n, int(round(sim_rate_hz / rate_hz)))
+    k = rpm[keep].size
+    return pd.DataFrame({
+        "time_s": np.arange(n)[keep] * dt,
+        "motor_speed_rpm": rpm[keep] + rng.normal(0, speed_noise_rpm, k),
+        "shaft_torque_nm": (m.kt_nm_per_a * i[keep] - m.friction_nm
+                            + rng.normal(0, torque_noise_nm, k)),
+        "phase_current_a": np.clip(i[keep] + rng.normal(0, current_noise_a, k), 0.0, None),
+        "dc_voltage_v": v[keep] + rng.normal(0, voltage_noise_v, k),
+        "dc_current_a": i_dc[keep] + rng.normal(0, 0.05, k),
+        "torque_cmd_nm": i_cmd[keep] * m.kt_design_nm_per_a,
+        "motor_temp_c": np.full(k, 40.0),
+    })
