@@ -1,14 +1,15 @@
 """All fits of a test day in one call: the library side of the calibrate stage.
 
 ``calibrate(inputs, options)`` runs, per axle, Kt (shaft runs), the current limit (dyno runs and
-the axle's track corners), the dyno transmission efficiency (shaft vs wheel-hub runs), motor
-losses and the efficiency map (shaft runs); on the track logs the track transmission efficiency,
+the axle's track corners), the back-EMF line ke, R_v (dyno runs; the current limit's peak, when
+ok, tells the controller's limit from the voltage's), the dyno transmission efficiency (shaft vs
+wheel-hub runs), motor losses and the efficiency map (shaft runs); on the track logs the track transmission efficiency,
 pack resistance (least squares and EKF) and regeneration; then the dotted-path overrides.
 
 ``options`` maps a fit to the keyword arguments of its function (the Hydra group
 ``calibration.<fit>.<kwarg>``, e.g. ``calibration.kt.max_current_a=150``): ``kt``,
-``current_limit``, ``transmission_dyno``, ``transmission_track``, ``pack``, ``regen``,
-``motor_losses``, ``efficiency_map``. An unknown fit name is an error.
+``current_limit``, ``back_emf``, ``transmission_dyno``, ``transmission_track``, ``pack``,
+``regen``, ``motor_losses``, ``efficiency_map``. An unknown fit name is an error.
 
 Choices recorded in the provenance: an axle's ``transmission_efficiency`` is the dyno value when
 that fit is ok, else the track value (one η for both axles, torque-share weighted) when that is
@@ -25,6 +26,7 @@ from typing import Any
 
 import pandas as pd
 
+from calibration.back_emf import fit_back_emf
 from calibration.current_limit import CurrentLimitFit, fit_current_limit
 from calibration.efficiency_map import fit_efficiency_map
 from calibration.motor_losses import fit_motor_losses
@@ -37,8 +39,8 @@ from calibration.transmission import (compare_transmission, fit_transmission_dyn
                                       fit_transmission_track)
 from calibration.vehicle_update import VehicleUpdate, cell_resistance_from_pack, vehicle_overrides
 
-FITS = ("kt", "current_limit", "transmission_dyno", "transmission_track", "pack", "regen",
-        "motor_losses", "efficiency_map")
+FITS = ("kt", "current_limit", "back_emf", "transmission_dyno", "transmission_track", "pack",
+        "regen", "motor_losses", "efficiency_map")
 
 
 @dataclass(frozen=True)
@@ -104,6 +106,13 @@ def calibrate(inputs: CalibrationInputs,
         fits[p + "motor.phase_current_limit_a"] = cl.peak
         fits[p + "motor.continuous_current_a"] = cl.continuous
         extras[p + "current_limit"] = cl
+        bemf = fit_back_emf(list(ax.dyno_runs), prefix=p + "motor.", **{
+            "kt_design_nm_per_a": ax.kt_design_nm_per_a,
+            "current_limit_a": cl.peak.value if cl.peak.ok else None,
+            **_opts(options, "back_emf")})
+        fits[p + "motor.ke_v_per_radps"] = bemf.ke
+        fits[p + "motor.back_emf_resistance_ohm"] = bemf.resistance
+        extras[p + "back_emf"] = bemf
         eta = fit_transmission_dyno(shaft, wheel, gear_ratio=ax.gear_ratio,
                                     name=p + "transmission_efficiency",
                                     **_opts(options, "transmission_dyno"))

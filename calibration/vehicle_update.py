@@ -2,7 +2,8 @@
 
 Only fits with status ``ok`` become overrides; every fit (ok or not) gets a provenance record
 (value, ci, residual_rms, n_samples, status, reason, method, applied, and a ``note`` when a
-consistency rule changed the override: continuous current ≤ peak, efficiency ≤ 1). Keys are the parameter names of
+consistency rule changed the override: continuous current ≤ peak, efficiency ≤ 1, ke and the
+back-EMF resistance together). Keys are the parameter names of
 the simulator contract (``models.params``), e.g. ``rear.motor.kt_nm_per_a``; an unknown key is
 an error, so a typo cannot silently leave the design value in place.
 """
@@ -19,7 +20,7 @@ from calibration.results import FitResult
 _AXLE_FIELDS = ("gear_ratio", "transmission_efficiency", "motor.kt_nm_per_a",
                 "motor.phase_current_limit_a", "motor.continuous_current_a",
                 "motor.phase_resistance_ohm", "motor.no_load_current_a", "motor.ke_v_per_radps",
-                "motor.inverter_efficiency")
+                "motor.back_emf_resistance_ohm", "motor.inverter_efficiency")
 VEHICLE_PARAMETERS: frozenset[str] = frozenset(
     [f"{axle}.{f}" for axle in ("front", "rear") for f in _AXLE_FIELDS]
     + ["accumulator.cell_resistance_ohm", "accumulator.cells_series",
@@ -98,6 +99,8 @@ def _make_consistent(fits: Mapping[str, FitResult], overrides: dict[str, Any],
       limit (no derating seen) and the continuous value is set to the peak; beyond, the
       continuous value is inconsistent and not applied.
     * transmission efficiency above 1 (allowed by its fit within 3 std errors): applied as 1.0.
+    * ke and the back-EMF resistance are one line (I = (V_dc − ke·ω)/R_v): one without the
+      other would put the line in the wrong place, so neither is applied.
     """
     for axle in ("front", "rear"):
         pk, ct = f"{axle}.motor.phase_current_limit_a", f"{axle}.motor.continuous_current_a"
@@ -121,3 +124,12 @@ def _make_consistent(fits: Mapping[str, FitResult], overrides: dict[str, Any],
             provenance[eta]["note"] = (f"fitted {overrides[eta]:.4g} > 1 within its uncertainty; "
                                        "applied as 1.0")
             overrides[eta] = 1.0
+        line = (f"{axle}.motor.ke_v_per_radps", f"{axle}.motor.back_emf_resistance_ohm")
+        have = [k for k in line if k in overrides]
+        if len(have) == 1:
+            other = line[1 - line.index(have[0])]
+            del overrides[have[0]]
+            provenance[have[0]]["applied"] = False
+            why = fits[other].status if other in fits else "not fitted"
+            provenance[have[0]]["note"] = (f"{other} is {why}: ke and the back-EMF resistance "
+                                           "are one line, not applied alone")

@@ -14,6 +14,10 @@ calibration:                  # keyword arguments per fit (calibration/*.py); nu
   current_limit:
     continuous_s: null        # [s] a current sustained this long is "continuous"
     margin_a: null            # [A] plateau margin
+  back_emf:
+    min_speed_rpm: null       # [rpm] voltage-limited only above (default: half the top speed)
+    min_current_a: null       # [A] below, the line has crossed zero (held at 0 A)
+    timing_std_s: null        # [s] channel timing uncertainty (default one log sample / sqrt 3)
   transmission_dyno:
     min_count: null
   transmission_track:

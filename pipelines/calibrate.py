@@ -96,6 +96,29 @@ def _jsonable(x: Any) -> Any:
     return str(x)
 
 
+def keep_design_back_emf(design: Vehicle, overrides: dict, fit_records: dict) -> None:
+    """An axle whose back-EMF fit is not applied keeps the design's back-EMF line (ke and its
+    resistance) explicitly: the simulator defaults ke to Kt and the line's resistance to the phase
+    (loss) resistance, so a fitted Kt or loss resistance would silently move the back-EMF speed
+    limit. The fit's own record (status, reason) stays; ``kept_design_value`` says what was kept."""
+    for axle in ("front", "rear"):
+        m = getattr(design, axle).motor
+        if m is None:
+            continue
+        for name, value in (("ke_v_per_radps", m.ke),
+                            ("back_emf_resistance_ohm", m.r_back_emf_ohm)):
+            key = f"{axle}.motor.{name}"
+            if key in overrides:
+                continue
+            overrides[key] = value
+            rec = fit_records.setdefault(key, {"status": "not_observed", "value": None,
+                                               "reason": "no dyno runs of this axle",
+                                               "applied": False})
+            rec["kept_design_value"] = value
+            rec["note"] = ("design value kept explicitly, so the fitted Kt and loss resistance do "
+                           "not move the back-EMF speed limit")
+
+
 def run_calibration(testday: str, design_name: str | None, processed_root: Path, out_root: Path,
                     conf_dir: Path, options: dict | None = None) -> dict:
     """Library entry of the stage: fits -> calibration.json, diagnostics, calibrated vehicle."""
@@ -118,17 +141,7 @@ def run_calibration(testday: str, design_name: str | None, processed_root: Path,
                 log.warning("no diagnostic plot for %s: %s", key, exc)
     overrides = dict(report.update.overrides)
     fit_records = _jsonable(report.update.provenance)
-    for axle in ("front", "rear"):
-        # The back-EMF constant is not fitted. The simulator defaults ke to Kt, so a fitted Kt
-        # would silently move the back-EMF speed limit: keep the design value, explicitly.
-        a = getattr(design, axle)
-        key = f"{axle}.motor.ke_v_per_radps"
-        if a.motor is not None and key not in overrides:
-            overrides[key] = a.motor.ke
-            fit_records[key] = {"status": "not_observed", "value": a.motor.ke,
-                                "reason": "back-EMF constant not fitted from these logs; the "
-                                          "design value is kept explicitly (ke = design Kt) so "
-                                          "the fitted Kt does not move the back-EMF speed limit"}
+    keep_design_back_emf(design, overrides, fit_records)
     calibrated = replace_paths(design, {**overrides,
                                         "name": f"{design.name}_calibrated_{testday}"})
     provenance = {"test_day": testday, "design_vehicle": design.name, "data_sha256": hashes,

@@ -36,6 +36,12 @@ def test_overrides_recover_truth(car, inputs):
         prov = rep.update.provenance[f"{a}.motor.continuous_current_a"]
         assert prov["status"] == "not_observed" and not prov["applied"]
         assert rep.comparisons[f"{a}.transmission_efficiency dyno vs track"].agree
+        # current steps below 5500 rpm never reach the back-EMF limit: ke not observed, not
+        # applied (the calibrate stage keeps the design line)
+        for key in (f"{a}.motor.ke_v_per_radps", f"{a}.motor.back_emf_resistance_ohm"):
+            assert key not in o
+            prov = rep.update.provenance[key]
+            assert prov["status"] == "not_observed" and "back-EMF limit" in prov["reason"]
     assert o["accumulator.cell_resistance_ohm"] == pytest.approx(car.pack.cell_resistance_ohm, rel=0.1)
     assert o["regen_enabled"] is False
     assert rep.comparisons["accumulator.pack_resistance LS vs EKF"].agree
@@ -83,3 +89,23 @@ def test_overrides_apply_to_the_design_vehicle(inputs):
     d = params.vehicle_to_dict(vehicle)
     assert d["rear"]["motor"]["kt_nm_per_a"] == rep.update.overrides["rear.motor.kt_nm_per_a"]
     assert d["regen_enabled"] is False
+
+
+def test_back_emf_line_from_speed_sweeps(car, inputs):
+    """Speed sweeps into the back-EMF limit added to the rear dyno runs: ke and R_v are fitted
+    and applied together; the current limit's peak tells the controller's limit apart."""
+    from tests.calibration import synthetic as syn
+    ke, r_v = 0.143, 0.0424
+    sweep = DynoRun(syn.back_emf_run(car.rear, seed=51, ke_v_per_radps=ke,
+                                     back_emf_resistance_ohm=r_v), name="rear_sweep")
+    rear = inputs.axles["rear"]
+    axles = {"rear": AxleInputs(dyno_runs=[*rear.dyno_runs, sweep], gear_ratio=rear.gear_ratio,
+                                kt_design_nm_per_a=rear.kt_design_nm_per_a)}
+    rep = calibrate(CalibrationInputs(axles=axles), {"back_emf": {"min_current_a": 15.0}})
+    fit = rep.fits["rear.motor.ke_v_per_radps"]
+    assert fit.diagnostics["rules"]["min_current_a"] == 15.0
+    assert fit.diagnostics["rules"]["current_limit_a"] == pytest.approx(200.0, abs=5.0)
+    o = rep.update.overrides
+    assert o["rear.motor.ke_v_per_radps"] == pytest.approx(ke, rel=0.002)
+    assert o["rear.motor.back_emf_resistance_ohm"] == pytest.approx(r_v, rel=0.02)
+    assert isinstance(rep.extras["rear.back_emf"].resistance, type(fit))

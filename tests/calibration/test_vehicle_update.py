@@ -56,3 +56,18 @@ def test_continuous_not_above_peak_and_eta_not_above_one():
     assert "front.motor.continuous_current_a" not in up.overrides
     assert not up.provenance["front.motor.continuous_current_a"]["applied"]
     assert up.overrides["rear.transmission_efficiency"] == 1.0
+
+
+def test_ke_and_back_emf_resistance_only_together():
+    line = {"rear.motor.ke_v_per_radps": ok("ke", 0.143, se=1e-4),
+            "rear.motor.back_emf_resistance_ohm": ok("rv", 0.0424, se=1e-4)}
+    both = vehicle_overrides(line)
+    assert both.overrides == {"rear.motor.ke_v_per_radps": 0.143,
+                              "rear.motor.back_emf_resistance_ohm": 0.0424}
+    alone = vehicle_overrides({**line, "rear.motor.back_emf_resistance_ohm":
+                               not_observed("rv", "ohm", "no voltage-limited samples")})
+    assert alone.overrides == {}
+    p = alone.provenance["rear.motor.ke_v_per_radps"]
+    assert not p["applied"] and "one line" in p["note"] and "not_observed" in p["note"]
+    assert "one line" in vehicle_overrides({"rear.motor.ke_v_per_radps": ok("ke", 0.143)}
+                                           ).provenance["rear.motor.ke_v_per_radps"]["note"]
