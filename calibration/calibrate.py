@@ -117,7 +117,9 @@ def calibrate(inputs: CalibrationInputs,
                                     name=p + "transmission_efficiency",
                                     **_opts(options, "transmission_dyno"))
         fits[p + "transmission_efficiency"] = eta
-        ml = fit_motor_losses(shaft, kt=kt, prefix=p + "motor.", **_opts(options, "motor_losses"))
+        # I0 with the ke the simulator will apply (its speed loss is ke·ω·I0)
+        ml = fit_motor_losses(shaft, kt=kt, ke=bemf.ke, prefix=p + "motor.",
+                              **_opts(options, "motor_losses"))
         fits[p + "motor.phase_resistance_ohm"] = ml.phase_resistance
         fits[p + "motor.no_load_current_a"] = ml.no_load_current
         fits[p + "motor.inverter_efficiency"] = ml.inverter_efficiency

@@ -12,9 +12,10 @@ results are R = R'/(1 + k), Ke·I0 = c'/(1 + k) and ``inverter_efficiency`` η_i
 the simulator) is reported beside them. η_inv = 1 on the bound k = 0 is ``not_identifiable``.
 
 with P_dc = V_dc · I_dc, I the RMS phase current (R is the lumped resistance of the simulator's
-contract: copper loss = I_rms² · R), ω [rad/s]. I0 = (Ke·I0)/Ke with Ke given, or Ke = Kt from a
-Kt fit (the lumped power balance T·ω = Ke·ω·I makes Ke [V·s/rad] = Kt [Nm/A]); Kt's relative
-error is then added in quadrature. Shaft friction appears here as speed loss (it is part of
+contract: copper loss = I_rms² · R), ω [rad/s]. I0 = (Ke·I0)/Ke with Ke given, or an ok back-EMF fit's ke (``ke``: the simulator's
+speed loss is ke·ω·I0 with the ke it is given, so I0 must be divided by that ke), or else Ke = Kt
+from a Kt fit (the lumped power balance T·ω = Ke·ω·I makes Ke [V·s/rad] = Kt [Nm/A]); the relative
+error of Ke is then added in quadrature. Shaft friction appears here as speed loss (it is part of
 P_dc − T_shaft·ω), so I0 includes it.
 
 Samples: steady (``runs.steady_mask``), motoring (T·ω > ``min_mech_power_w``), shaft runs only
@@ -56,7 +57,8 @@ class MotorLossFit:
 
 
 def fit_motor_losses(runs: Any, *, ke_v_per_radps: float | None = None,
-                     kt: FitResult | float | None = None, fit_inverter_loss: bool = True,
+                     kt: FitResult | float | None = None, ke: FitResult | None = None,
+                     fit_inverter_loss: bool = True,
                      fit_inverter_fraction: bool = True,
                      min_mech_power_w: float = 200.0, min_current_span_a: float = 50.0,
                      min_speed_span_radps: float = 100.0, min_samples: int = 100,
@@ -169,7 +171,11 @@ def fit_motor_losses(runs: Any, *, ke_v_per_radps: float | None = None,
     r_res = result("r", r_name, "ohm", r_val, r_se,
                    f"current span {i_span:.0f} A < {min_current_span_a} A")
     # I0 needs Ke
+    ke_fit = ke
     ke, ke_rel, ke_src = ke_v_per_radps, 0.0, "given"
+    if ke is None and ke_fit is not None and ke_fit.ok:
+        ke, ke_rel, ke_src = (float(ke_fit.value), float(ke_fit.std_error / ke_fit.value),
+                              f"Ke from {ke_fit.name}")
     if ke is None and kt is not None:
         if isinstance(kt, FitResult):
             if kt.ok:

@@ -871,7 +871,12 @@ def write_truth(path: Path, seed: int, pack: PackTruth, runs: dict, track_info: 
                           "back_emf_resistance_ohm": round(m.back_emf_resistance_ohm, 12),
                           "back_emf_note": "the simulator's back-EMF line I = (V_dc - ke*w)/R_v that I_voltage "
                                            "is: ke = sqrt(2/3)*Kt, R_v = sqrt2*(sqrt3*R_phase + R_inv); "
-                                           "the simulator's loss resistance is 3*R_phase (copper loss 3 I^2 R)"},
+                                           "the simulator's loss resistance is 3*R_phase (copper loss 3 I^2 R)",
+                          "no_load_current_at_line_ke_a": round(m.no_load_current_a * m.kt_nm_per_a
+                                                                / m.back_emf_ke_v_per_radps, 12),
+                          "no_load_current_note": "the speed loss Kt*I0*w as the simulator's ke*w*I0 with the "
+                                                  "line's ke (what a calibration that applies the fitted ke "
+                                                  "should find)"},
                 "design": {"kt_nm_per_a": m.design_kt_nm_per_a,
                            "phase_current_limit_a": m.design_phase_current_limit_a,
                            "transmission_efficiency": m.design_transmission_efficiency}}

@@ -32,7 +32,9 @@ def truth_vehicle(design: str = "wr217e", software_limit_w: float | None = 40_00
             # ke = sqrt(2/3) Kt and R_v = sqrt2 (sqrt3 R_phase + R_inv), as on the dyno
             f"{axle}.motor.ke_v_per_radps": m.back_emf_ke_v_per_radps,
             f"{axle}.motor.back_emf_resistance_ohm": m.back_emf_resistance_ohm,
-            f"{axle}.motor.no_load_current_a": m.no_load_current_a,
+            # the generator's speed loss is Kt*I0*w; the simulator's is ke*w*I0
+            f"{axle}.motor.no_load_current_a": m.no_load_current_a * m.kt_nm_per_a
+                                               / m.back_emf_ke_v_per_radps,
             f"{axle}.motor.inverter_efficiency": m.inverter_efficiency})
     pack = PackTruth()
     changes.update({"accumulator.cell_resistance_ohm": pack.cell_resistance_ohm,

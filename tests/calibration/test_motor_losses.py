@@ -27,6 +27,27 @@ def test_recovers_r_and_i0(car, dyno, kt_fits, axle):
     assert f.no_load_current.diagnostics["ke_source"].startswith("Ke = Kt")
 
 
+def test_no_load_current_with_the_back_emf_fits_ke(car, dyno, kt_fits):
+    """The simulator's speed loss is ke·ω·I0 with the ke it is given: with a fitted back-EMF
+    ke, I0 is divided by that ke (its error propagated), so ke·I0 stays the measured loss."""
+    from calibration.results import FitResult, not_observed
+    m = car.rear
+    ke = 0.8 * m.ke_v_per_radps
+    ke_fit = FitResult(name="rear.motor.ke_v_per_radps", value=ke, unit="V·s/rad", status="ok",
+                       std_error=0.01 * ke)
+    with_kt = fit_motor_losses(dyno["rear"]["shaft"], kt=kt_fits["rear"])
+    f = fit_motor_losses(dyno["rear"]["shaft"], kt=kt_fits["rear"], ke=ke_fit)
+    check(f.no_load_current, m.no_load_current_a * m.ke_v_per_radps / ke)
+    assert f.no_load_current.value * ke == pytest.approx(
+        with_kt.no_load_current.value * kt_fits["rear"].value, rel=1e-9)
+    assert f.no_load_current.diagnostics["ke_source"] == "Ke from rear.motor.ke_v_per_radps"
+    assert f.no_load_current.std_error >= 0.01 * f.no_load_current.value  # ke's 1 % propagated
+    # a back-EMF fit that is not ok falls back to Ke = Kt
+    f = fit_motor_losses(dyno["rear"]["shaft"], kt=kt_fits["rear"],
+                         ke=not_observed("ke", "V·s/rad", "no sweep"))
+    assert f.no_load_current.diagnostics["ke_source"].startswith("Ke = Kt")
+
+
 @pytest.mark.parametrize("seed", [1, 2])
 def test_random_draws(seed):
     rng = np.random.default_rng(seed)
