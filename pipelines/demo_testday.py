@@ -66,6 +66,17 @@ class MotorTruth:
     design_phase_current_limit_a: float
     design_transmission_efficiency: float
 
+    @property
+    def back_emf_ke_v_per_radps(self) -> float:
+        """ke of the simulator's back-EMF limit I = (V_dc - ke w)/R_v that this motor's
+        I_voltage = (V_dc/sqrt2 - Kt w/sqrt3)/(sqrt3 R + R_inv) is: sqrt(2/3) Kt."""
+        return float(np.sqrt(2.0 / 3.0) * self.kt_nm_per_a)
+
+    @property
+    def back_emf_resistance_ohm(self) -> float:
+        """R_v of that line: sqrt2 (sqrt3 R_phase + R_inv) (not the loss resistance 3 R_phase)."""
+        return float(np.sqrt(2.0) * (np.sqrt(3.0) * self.phase_resistance_ohm + INVERTER_RESISTANCE_OHM))
+
 
 @dataclass
 class PackTruth:
@@ -100,6 +111,8 @@ class PackTruth:
         i = (voc - np.sqrt(disc)) / (2 * r)
         return voc - r * i, i
 
+
+INVERTER_RESISTANCE_OHM = 0.004  # the inverter's drop in the voltage-limited current
 
 FRONT = MotorTruth(axle="front", kt_nm_per_a=0.100, phase_current_limit_a=200.0, gear_ratio=6.0,
                    transmission_efficiency=0.85, phase_resistance_ohm=0.030, no_load_current_a=1.5,
@@ -175,6 +188,9 @@ def dyno_schedule(m: MotorTruth) -> list[tuple[float, float, float, float]]:
     return segs
 
 
+VOLTAGE_ITERATIONS, VOLTAGE_DAMPING, VOLTAGE_TOLERANCE_V = 200, 0.5, 1e-6
+
+
 def simulate_dyno(m: MotorTruth, pack: PackTruth, measured_at: str, rng: np.random.Generator,
                   sensors: DynoSensors = DynoSensors(), soc0: float = 0.92, ambient_c: float = 24.0) -> pd.DataFrame:
     """One dyno run at the log rate: canonical dyno channels (+ ``wheel_speed_rpm`` when
@@ -194,13 +210,16 @@ def simulate_dyno(m: MotorTruth, pack: PackTruth, measured_at: str, rng: np.rand
     # the dyno's speed loop holds speed within a few rpm
     speed_rpm = speed_rpm + first_order_lag(rng.normal(0.0, 4.0, n), 0.05, dt_s)
     omega = np.maximum(speed_rpm, 0.0) * 2 * np.pi / 60
-    # voltage: iterate once on the pack sag (the current that flows depends on the DC voltage)
-    soc = np.full(n, soc0)
-    v_dc = pack.ocv_v(soc0) * np.ones(n)
-    for _ in range(2):
+    # voltage: the current that flows depends on the DC voltage and the pack sag on the current,
+    # solved together by damped fixed-point iteration. Undamped, the voltage-limited samples
+    # oscillate (loop gain ~1: +1 V gives ~+24 A rear, whose sag takes ~1 V back), which left
+    # the logged V_dc volts away from the V_dc that set the current.
+    v_dc = pack.ocv_v(soc0) * np.ones(n)  # the DC voltage the current sees
+    for _ in range(VOLTAGE_ITERATIONS):
         e_ll = m.kt_nm_per_a * omega / np.sqrt(3.0)
         v_avail = v_dc / np.sqrt(2.0)
-        i_volt = np.maximum(0.0, (v_avail - e_ll) / (np.sqrt(3.0) * m.phase_resistance_ohm + 0.004))
+        i_volt = np.maximum(0.0, (v_avail - e_ll) / (np.sqrt(3.0) * m.phase_resistance_ohm
+                                                     + INVERTER_RESISTANCE_OHM))
         i_target = np.minimum.reduce([i_cmd, np.full(n, m.phase_current_limit_a), i_volt])
         i_ph = first_order_lag(i_target, sensors.current_loop_tau_s, dt_s)
         t_em = m.kt_nm_per_a * i_ph
@@ -210,9 +229,14 @@ def simulate_dyno(m: MotorTruth, pack: PackTruth, measured_at: str, rng: np.rand
         p_in = t_em * omega + p_joule  # electrical power into the motor, W (T_em w includes speed losses)
         p_dc = np.where(p_in > 0, p_in / m.inverter_efficiency, 0.0) + 15.0  # + controller standby
         # pack sag and SOC (coulomb counting)
-        v_dc, i_dc = pack.terminal(soc0, p_dc)
+        _, i_dc = pack.terminal(soc0, p_dc)
         soc = soc0 - np.cumsum(i_dc) * dt_s / (pack.capacity_ah * 3600.0)
-        v_dc = pack.ocv_v(soc) - pack.resistance_ohm * i_dc
+        v_sag = pack.ocv_v(soc) - pack.resistance_ohm * i_dc
+        if np.max(np.abs(v_sag - v_dc)) < VOLTAGE_TOLERANCE_V:
+            break
+        v_dc = v_dc + VOLTAGE_DAMPING * (v_sag - v_dc)
+    else:
+        raise RuntimeError(f"{m.axle} dyno run: DC voltage and current did not converge")
     # winding temperature: C dT/dt = P_loss - (T - T_amb) / R_th
     p_loss = p_joule + t_loss * omega
     a = dt_s / (m.thermal_capacity_j_per_k * m.thermal_resistance_k_per_w)
@@ -842,7 +866,17 @@ def write_truth(path: Path, seed: int, pack: PackTruth, runs: dict, track_info: 
                           "phase_current_limit_note": "flat in time: the controller delivers it continuously "
                                                       "and never more (no pulse capability above it)",
                           "phase_resistance_ohm": m.phase_resistance_ohm, "no_load_current_a": m.no_load_current_a,
-                          "inverter_efficiency": m.inverter_efficiency},
+                          "inverter_efficiency": m.inverter_efficiency,
+                          "ke_v_per_radps": round(m.back_emf_ke_v_per_radps, 12),
+                          "back_emf_resistance_ohm": round(m.back_emf_resistance_ohm, 12),
+                          "back_emf_note": "the simulator's back-EMF line I = (V_dc - ke*w)/R_v that I_voltage "
+                                           "is: ke = sqrt(2/3)*Kt, R_v = sqrt2*(sqrt3*R_phase + R_inv); "
+                                           "the simulator's loss resistance is 3*R_phase (copper loss 3 I^2 R)",
+                          "no_load_current_at_line_ke_a": round(m.no_load_current_a * m.kt_nm_per_a
+                                                                / m.back_emf_ke_v_per_radps, 12),
+                          "no_load_current_note": "the speed loss Kt*I0*w as the simulator's ke*w*I0 with the "
+                                                  "line's ke (what a calibration that applies the fitted ke "
+                                                  "should find)"},
                 "design": {"kt_nm_per_a": m.design_kt_nm_per_a,
                            "phase_current_limit_a": m.design_phase_current_limit_a,
                            "transmission_efficiency": m.design_transmission_efficiency}}
@@ -857,7 +891,8 @@ def write_truth(path: Path, seed: int, pack: PackTruth, runs: dict, track_info: 
         "dyno": {"sensors": asdict(DynoSensors()), "runs": runs,
                  "model": "shaft torque = Kt*min(I_cmd, I_limit, I_voltage) - Kt*I0*tanh(w/5); hub torque = "
                           "G*eta*T (driving) or G*T/eta (dragged); P_dc = (T_em*w + 3 I^2 R)/eta_inv + 15 W; "
-                          "V_dc = OCV(SOC) - R_pack*I_dc; I_voltage = (V_dc/sqrt2 - Kt*w/sqrt3)/(sqrt3 R + 0.004)"},
+                          "V_dc = OCV(SOC) - R_pack*I_dc (solved with the current); "
+                          f"I_voltage = (V_dc/sqrt2 - Kt*w/sqrt3)/(sqrt3 R + {INVERTER_RESISTANCE_OHM})"},
         "track": track_info if track_info is not None else {"present": False, "reason":
                                                             "no lap-simulator trace given (lapcal-demo --track-channels)"},
     }
