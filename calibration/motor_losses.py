@@ -136,7 +136,7 @@ def fit_motor_losses(runs: Any, *, ke_v_per_radps: float | None = None,
         k = names.index(nm)
         problems = []
         if fit.at_lower[k]:
-            problems.append(f"on its bound 0")
+            problems.append("on its bound 0")
         corr, j = max_abs_correlation(fit.correlation, k)
         if corr > max_correlation:
             problems.append(f"|corr| with {names[j]} = {corr:.4f} > {max_correlation}")
