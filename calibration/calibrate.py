@@ -30,6 +30,7 @@ from calibration.back_emf import fit_back_emf
 from calibration.current_limit import CurrentLimitFit, fit_current_limit
 from calibration.efficiency_map import fit_efficiency_map
 from calibration.motor_losses import fit_motor_losses
+from calibration.pack_capacity import fit_cell_capacity
 from calibration.pack_resistance import fit_pack_resistance
 from calibration.regeneration import detect_regeneration
 from calibration.results import Agreement, FitResult
@@ -39,7 +40,7 @@ from calibration.transmission import (compare_transmission, fit_transmission_dyn
                                       fit_transmission_track)
 from calibration.vehicle_update import VehicleUpdate, cell_resistance_from_pack, vehicle_overrides
 
-FITS = ("kt", "current_limit", "back_emf", "transmission_dyno", "transmission_track", "pack",
+FITS = ("kt", "current_limit", "back_emf", "transmission_dyno", "transmission_track", "pack", "capacity",
         "regen", "motor_losses", "efficiency_map")
 
 
@@ -139,7 +140,14 @@ def calibrate(inputs: CalibrationInputs,
                     name=key, method=eta_t.method + "; from the track logs (one η for both "
                     f"axles) because the dyno fit is {fits[key].status}: {fits[key].reason}")
     if track:
-        pk = fit_pack_resistance(track, capacity_ah=inputs.pack_capacity_ah, **_opts(options, "pack"))
+        pack_q = inputs.pack_capacity_ah
+        if inputs.cells_parallel:
+            cap = fit_cell_capacity(track, cells_parallel=inputs.cells_parallel,
+                                    **_opts(options, "capacity"))
+            fits["accumulator.cell_capacity_ah"] = cap
+            if cap.ok:  # the EKF counts charge against the measured capacity
+                pack_q = cap.value * inputs.cells_parallel
+        pk = fit_pack_resistance(track, capacity_ah=pack_q, **_opts(options, "pack"))
         extras["accumulator.pack_resistance"] = pk
         comparisons["accumulator.pack_resistance LS vs EKF"] = pk.agreement
         if inputs.cells_series and inputs.cells_parallel:

@@ -43,6 +43,7 @@ import pandas as pd
 from filterpy.kalman import ExtendedKalmanFilter
 
 from calibration.identifiability import collinearity, max_abs_correlation, residual_structure
+from calibration.pack_capacity import coulomb_count
 from calibration.results import Agreement, FitResult, FitStatus, compare, not_observed, t_interval
 from calibration.robust_regression import huber_regression, lag1_autocorrelation
 from calibration.runs import as_frames, column, require
@@ -246,30 +247,14 @@ def _blocks(df: pd.DataFrame, rate_hz: float) -> pd.DataFrame:
 
 def estimate_capacity_ah(runs: Any, *, min_delta_soc: float = 0.03
                          ) -> tuple[float, float, str]:
-    """Q [Ah] = ∫I dt / (3600 · ΔSOC_bms) over the runs, its relative std error, and a note.
-
-    The std error comes from the BMS SOC noise at the two ends of each run: σ_soc from
-    successive differences (1.4826 · MAD / √2), floored at the SOC quantum / √12.
-    """
-    charge_c, dsoc, var_dsoc = 0.0, 0.0, 0.0
-    for df in as_frames(runs):
-        t, i, s = column(df, "time_s"), column(df, "pack_current_a"), column(df, "soc")
-        ok = np.isfinite(t) & np.isfinite(i) & np.isfinite(s)
-        if ok.sum() < 2:
-            continue
-        charge_c += float(np.trapezoid(i[ok], t[ok]))
-        dsoc += float(s[ok][0] - s[ok][-1])
-        d = np.diff(s[ok])
-        sig = 1.4826 * float(np.median(np.abs(d - np.median(d)))) / math.sqrt(2)
-        nz = np.abs(d[d != 0])
-        quantum = float(nz.min()) if nz.size else 0.0
-        sig = max(sig, quantum / math.sqrt(12))
-        var_dsoc += 2 * sig**2
+    """Pack Q [Ah] = ∫I dt / (3600 · ΔSOC_bms) over the runs, its relative std error, and a note
+    (``calibration.pack_capacity.coulomb_count``; nan when the SOC fell by < min_delta_soc)."""
+    charge_ah, dsoc, sd_dsoc, _, _ = coulomb_count(runs)
     if dsoc < min_delta_soc:
         return math.nan, math.nan, (f"SOC fell by only {dsoc:.3f} (< {min_delta_soc}): capacity "
                                     "unknown")
-    return (charge_c / 3600.0 / dsoc, math.sqrt(var_dsoc) / dsoc,
-            f"estimated from coulomb count / BMS ΔSOC = {charge_c / 3600:.2f} Ah / {dsoc:.3f}")
+    return (charge_ah / dsoc, sd_dsoc / dsoc,
+            f"estimated from coulomb count / BMS ΔSOC = {charge_ah:.2f} Ah / {dsoc:.3f}")
 
 
 def track_pack_resistance_kf(runs: Any, *, ocv: OcvCurve, capacity_ah: float,

@@ -23,7 +23,7 @@ _AXLE_FIELDS = ("gear_ratio", "transmission_efficiency", "motor.kt_nm_per_a",
                 "motor.back_emf_resistance_ohm", "motor.inverter_efficiency")
 VEHICLE_PARAMETERS: frozenset[str] = frozenset(
     [f"{axle}.{f}" for axle in ("front", "rear") for f in _AXLE_FIELDS]
-    + ["accumulator.cell_resistance_ohm", "accumulator.cells_series",
+    + ["accumulator.cell_resistance_ohm", "accumulator.cell_capacity_ah", "accumulator.cells_series",
        "accumulator.cells_parallel", "regen_enabled"])
 _BOOL = {"regen_enabled"}
 _INT = {"accumulator.cells_series", "accumulator.cells_parallel"}

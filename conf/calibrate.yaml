@@ -24,6 +24,9 @@ calibration:                  # keyword arguments per fit (calibration/*.py); nu
     slip_threshold: null      # wheel-slip rule
   pack:
     k_sigma: null             # LS vs EKF agreement threshold
+  capacity:
+    min_delta_soc: null       # least BMS SOC drop that weighs the pack
+    current_gain_rel_std: null  # current sensor's gain error (relative), in the std error
   regen:
     current_threshold_a: null
   motor_losses:

@@ -86,7 +86,7 @@ class PackTruth:
     n_parallel: int = 24
     cell_resistance_ohm: float = 0.028
     design_cell_resistance_ohm: float = 0.023
-    cell_capacity_ah: float = 2.5
+    cell_capacity_ah: float = 2.9  # the design's 3.0 Ah cell delivers 2.9 Ah at endurance rates
     ocv_soc: tuple[float, ...] = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
     ocv_cell_v: tuple[float, ...] = (3.00, 3.30, 3.45, 3.55, 3.62, 3.68, 3.74, 3.81, 3.89, 3.98, 4.07, 4.18)
 
@@ -535,7 +535,7 @@ def _path_from_lap(lap: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 
 def build_session(channels: pd.DataFrame, rng: np.random.Generator, n_laps: int = 20,
-                  lap_variation: Callable | None = None, pack: PackTruth | None = None, soc0: float = 0.95,
+                  lap_variation: Callable | None = None, pack: PackTruth | None = None, soc0: float = 1.0,
                   fine_rate_hz: float = 200.0) -> tuple[pd.DataFrame, dict]:
     """The true session (before sensors) on a uniform grid: out-lap, laps, in-lap.
 

@@ -41,7 +41,7 @@ def truth_vehicle(design: str = "wr217e", software_limit_w: float | None = 40_00
                     "accumulator.cell_capacity_ah": pack.cell_capacity_ah,
                     "accumulator.ocv_soc": list(pack.ocv_soc),
                     "accumulator.ocv_v": list(pack.ocv_cell_v),
-                    "accumulator.initial_soc": 0.95})
+                    "accumulator.initial_soc": 1.0})
     if software_limit_w is not None:
         changes["power_limit.software_limit_w"] = software_limit_w
     return replace_paths(load_vehicle(design), changes)
