@@ -285,7 +285,25 @@ def optimal_axle_scales(p, speed_mps, kappa_1pm, limit_w, fx_fl, fx_fr, fx_rl, f
     return min(k_f, 1.0), min(k_r, 1.0)
 
 
+@jit
+def optimal_axle_scales_at_force(p, speed_mps, kappa_1pm, total_n, fx_fl, fx_fr, fx_rl, fx_rr):
+    """Per-axle scale factors (k_front, k_rear) in [0, 1] for the tire-force caps fx_* [N] that
+    deliver ``total_n`` [N] in all with the least DC power (part throttle with the optimal split:
+    the guide's loss-optimal share at any force, not only at the power limit). Same axle model
+    as ``optimal_axle_scales``; a total above the caps' sum gives both axles at their caps."""
+    cap_f = max(fx_fl, 0.0) + max(fx_fr, 0.0)
+    cap_r = max(fx_rl, 0.0) + max(fx_rr, 0.0)
+    q2f, q1f, _ = _axle_q(p, 0, speed_mps, kappa_1pm, fx_fl, fx_fr)
+    q2r, q1r, _ = _axle_q(p, 1, speed_mps, kappa_1pm, fx_rl, fx_rr)
+    ff = optimal_front_force_n(total_n, q2f, q1f, q2r, q1r, cap_f, cap_r)
+    fr = min(max(total_n, 0.0), cap_f + cap_r) - ff
+    k_f = ff / cap_f if cap_f > 0.0 else 1.0
+    k_r = fr / cap_r if cap_r > 0.0 else 1.0
+    return min(max(k_f, 0.0), 1.0), min(max(k_r, 0.0), 1.0)
+
+
 __all__ = ["joule_coeff_w_per_n2", "axle_dc_coeffs", "optimal_force_ratio",
            "optimal_front_fraction", "feasible_front_range_n", "optimal_front_force_n",
            "split_dc_power_w", "optimal_dc_power_w", "max_total_force_at_power_n",
-           "optimal_split_at_power_n", "max_force_at_current_limit_n", "optimal_axle_scales"]
+           "optimal_split_at_power_n", "max_force_at_current_limit_n", "optimal_axle_scales",
+           "optimal_axle_scales_at_force"]

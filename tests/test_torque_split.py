@@ -307,3 +307,67 @@ def test_solver_axle_scales_meet_the_limit_and_beat_proportional(motors, kappa_1
             else:
                 assert kf == 1.0 and kr == 1.0 and p_opt <= limit
     assert hits > 20
+
+
+@pytest.mark.parametrize("motors,kappa_1pm", [(2, 0.0), (2, 0.08), (1, 0.0)])
+def test_part_throttle_scales_deliver_the_force_with_least_power(motors, kappa_1pm):
+    """optimal_axle_scales_at_force: the requested force exactly, for no more DC power than the
+    proportional share of it, and no less than any other front/rear share (scan)."""
+    from models.drive import MOTOR, motor_caps
+
+    v = load_vehicle("wr217e", ["power_limit.split=optimal", f"front.motors={motors}",
+                                f"rear.motors={motors}"])
+    p = pack(v)
+    rng = np.random.default_rng(RNG_SEED + 10 * motors)
+    for speed in (5.0, 15.0, 25.0):
+        for _ in range(6):
+            w = np.zeros((N_WORK_ROWS, 4))
+            motor_caps(p, speed, kappa_1pm, 125.0, w)
+            caps = np.minimum(rng.uniform(300.0, 1400.0, 4), w[MOTOR])
+            if motors == 1:
+                caps[0:2] = caps[0:2].min()
+                caps[2:4] = caps[2:4].min()
+            total = rng.uniform(0.1, 0.98) * caps.sum()
+            kf, kr = ts.optimal_axle_scales_at_force(p, speed, kappa_1pm, total, *caps)
+            w[FX] = caps * np.array([kf, kf, kr, kr])
+            assert w[FX].sum() == pytest.approx(total, rel=1e-9)
+            p_opt = motor_states(p, speed, kappa_1pm, w)
+            w[FX] = caps * total / caps.sum()
+            assert p_opt <= motor_states(p, speed, kappa_1pm, w) * (1 + 1e-12)
+            cf, cr = caps[:2].sum(), caps[2:].sum()
+            for ff in np.linspace(max(0.0, total - cr), min(cf, total), 25):
+                w[FX] = np.concatenate([caps[:2] * ff / cf, caps[2:] * (total - ff) / cr])
+                assert p_opt <= motor_states(p, speed, kappa_1pm, w) * (1 + 1e-9)
+
+
+# the demo's second day as calibrated (controller at 250 A, rear gearbox 0.93): the node before a
+# braking zone asked, at part throttle, for more force than the proportional share can give at
+# 80 kW (80.12 kW drawn before the energy pass shared it optimally)
+DAY2 = ["front.motor.kt_nm_per_a=0.09997966760658569",
+        "front.motor.phase_current_limit_a=250.01666666666668",
+        "front.motor.ke_v_per_radps=0.08164711512446748",
+        "front.motor.phase_resistance_ohm=0.0907126422422488",
+        "front.motor.back_emf_resistance_ohm=0.07911412014063557",
+        "front.motor.no_load_current_a=1.9867476771190715",
+        "front.motor.inverter_efficiency=0.9771223835954059",
+        "front.transmission_efficiency=0.8500339730309884",
+        "rear.motor.kt_nm_per_a=0.17497562463803568", "rear.motor.phase_current_limit_a=249.975",
+        "rear.motor.ke_v_per_radps=0.1428770722999936",
+        "rear.motor.back_emf_resistance_ohm=0.04239455287702063",
+        "rear.transmission_efficiency=0.9300122598230235",
+        "accumulator.cell_resistance_ohm=0.02801577168888544",
+        "accumulator.cell_capacity_ah=2.902231357694591"]
+
+
+@pytest.mark.parametrize("extra", [[], ["rear.transmission_efficiency=0.90"],
+                                   ["rear.motor.phase_current_limit_a=230"],
+                                   ["front.motor.phase_current_limit_a=270"]])
+def test_lap_energy_pass_never_exceeds_the_electrical_limit(extra):
+    """At part throttle near the limit the proportional share of a force the optimal split can
+    deliver at 80 kW would draw more: the energy pass shares it optimally too."""
+    from models.solvers.lap import run_laps
+    from models.track import load_track
+
+    car = load_vehicle("wr217e", DAY2 + extra)
+    res = run_laps(car, load_track("fsae_autocross"))
+    assert res["p_terminal_w"].max() <= car.power_limit.limit_w * (1 + 1e-6)

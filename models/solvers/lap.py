@@ -20,8 +20,9 @@ axle follows ``lltd_front``, and the pack's SOC is frozen within one pass of the
    start both passes at the slowest corner's apex, where v = v_corner.
 4. An energy pass then walks the profile in order: the tractive force
    the profile needs, F = m a + drag + rolling + m g sin(grade), is shared among the driven tires in
-   proportion to what each can give (the guide's rule) and turned into motor currents, losses, DC
-   power, pack current, voltage and SOC (coulomb counting). With ``regen_enabled`` the braking
+   proportion to what each can give (the guide's rule; with ``split=optimal`` front/rear with the
+   least DC power, ``torque_split.optimal_axle_scales_at_force``) and turned into motor currents,
+   losses, DC power, pack current, voltage and SOC (coulomb counting). With ``regen_enabled`` the braking
    force is shared the same way among the motors (the friction brakes take what they cannot),
    above ``regen_min_speed_mps`` (FSAE EV.3.3.3: none below 5 km/h) and within the pack's charge
    current limit (``accumulator.cell_max_charge_current_a`` x N_p, ``drive.regen_charge_scale``).
@@ -42,6 +43,7 @@ from models.drive import (FX, FY, FZ, GRIP, I_PHASE, MOTOR, N_WORK_ROWS, P_DC, P
 from models.kernel import MODEL_CODES, VehicleKernel, pack
 from models.params import G_MPS2, Vehicle
 from models.solvers.quasi_static import max_accel, max_decel
+from models.torque_split import optimal_axle_scales_at_force
 from models.track import Track
 
 TIRES = ("fl", "fr", "rl", "rr")
@@ -320,7 +322,13 @@ def energy_pass(p, model, kappa, grade, ds, closed, v, vc, fx_full, full, v_next
                 w[FX, q] = cap
                 cap_total += cap
             if f_req > 0.0:
-                if cap_total > 0.0:
+                if cap_total > 0.0 and p.split_opt and elec and f_req < cap_total:
+                    # the optimal split shares any force front/rear with the least DC power
+                    kf, kr = optimal_axle_scales_at_force(p, vi, kappa[i], f_req, w[FX, 0],
+                                                          w[FX, 1], w[FX, 2], w[FX, 3])
+                    for q in range(4):
+                        w[FX, q] *= kf if q < 2 else kr
+                elif cap_total > 0.0:
                     share = min(f_req / cap_total, 1.0)
                     for q in range(4):
                         w[FX, q] *= share
