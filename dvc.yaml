@@ -19,6 +19,15 @@ stages:
     outs:
       - data/raw/demo
 
+  demo_day2:
+    # a later demo day: dyno re-test after the controller reflash (no track session)
+    cmd: lapcal-demo --day conf/demo/demo_day2.yaml --out data/raw/demo_day2
+    deps:
+      - pipelines/demo_testday.py
+      - conf/demo/demo_day2.yaml
+    outs:
+      - data/raw/demo_day2
+
   ingest:
     cmd: lapcal-ingest --all data/raw --json data/processed/ingest_report.json
     deps:
@@ -36,29 +45,30 @@ stages:
   calibrate:
     foreach: ${testdays}
     do:
-      cmd: lapcal-calibrate testday=${item} params_file=params.yaml
+      cmd: lapcal-calibrate testday=${key} base_vehicle=${item.vehicle} params_file=params.yaml
       params:
         - calibration
       deps:
-        - data/processed/${item}
+        - data/processed/${key}
         - calibration
         - pipelines/calibrate.py
         - conf/calibrate.yaml
         - conf/vehicle/wr217e.yaml
+        - conf/vehicle/${item.vehicle}.yaml
       outs:
-        - data/calibrated/${item}
-        - conf/vehicle/calibrated/${item}.yaml:
+        - data/calibrated/${key}
+        - conf/vehicle/calibrated/${key}.yaml:
             cache: false
 
   simulate:
     foreach: ${testdays}
     do:
-      cmd: python -m pipelines.simulate --testday ${item} --out outputs --params params.yaml
+      cmd: python -m pipelines.simulate --testday ${key} --out outputs --params params.yaml
       params:
         - simulate
       deps:
-        - conf/vehicle/calibrated/${item}.yaml
-        - conf/vehicle/wr217e.yaml
+        - conf/vehicle/calibrated/${key}.yaml
+        - conf/vehicle/${item.vehicle}.yaml
         - conf/sim.yaml
         - conf/event
         - models
@@ -68,18 +78,18 @@ stages:
         - reports/accel_plots.py
         - reports/lap_plots.py
       outs:
-        - outputs/${item}/sim
+        - outputs/${key}/sim
 
   report:
     foreach: ${testdays}
     do:
-      cmd: lapcal-report --testday ${item}
+      cmd: lapcal-report --testday ${key}
       deps:
-        - data/processed/${item}
+        - data/processed/${key}
         - data/catalog.duckdb
-        - data/calibrated/${item}
-        - conf/vehicle/calibrated/${item}.yaml
-        - outputs/${item}/sim
+        - data/calibrated/${key}
+        - conf/vehicle/calibrated/${key}.yaml
+        - outputs/${key}/sim
         - conf/event
         - reports/reality.py
         - reports/lost_torque.py
@@ -88,12 +98,12 @@ stages:
         - pipelines/report.py
         - models
       outs:
-        - reports/${item}/index.html
+        - reports/${key}/index.html
       metrics:
-        - reports/${item}/metrics.json:
+        - reports/${key}/metrics.json:
             cache: false
       plots:
-        - reports/${item}/velocity.csv:
+        - reports/${key}/velocity.csv:
             x: distance_m
             y: mean_mps
             cache: false

@@ -1,7 +1,12 @@
-# Test days the pipeline processes: one folder data/raw/<name>/ each (with its testday.yaml).
-# After a test day, drop its folder in data/raw/ and add its name here, then `dvc repro`.
+# Test days the pipeline processes: one folder data/raw/<name>/ each (with its testday.yaml), and
+# the vehicle its calibration starts from (conf/vehicle/<name>): the design car, or an earlier
+# day's calibrated car (`calibrated/<day>`), so what a day does not observe stays as measured before.
+# After a test day, drop its folder in data/raw/, add it here, then `dvc repro`.
 testdays:
-  - demo
+  demo:
+    vehicle: wr217e
+  demo_day2:                 # dyno re-test after a controller reflash (conf/demo/demo_day2.yaml)
+    vehicle: calibrated/demo
 
 # Experiment knobs (`dvc exp run -S calibration.kt.max_current_a=150`): merged over
 # conf/calibrate.yaml's `calibration` by the calibrate stage; null = the fit's default.

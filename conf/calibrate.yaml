@@ -1,6 +1,7 @@
 # lapcal-calibrate: `lapcal-calibrate testday=demo calibration.kt.max_current_a=150`
 testday: demo
-vehicle: null                 # design vehicle (conf/vehicle/<name>); null: testday.yaml's vehicle
+base_vehicle: null            # the vehicle the calibration starts from (conf/vehicle/<name>: the design car
+                              # or an earlier day's calibrated/<day>); null: testday.yaml's vehicle
 processed_root: data/processed
 out_root: data/calibrated     # fits, diagnostics -> <out_root>/<testday>/
 calibrated_conf_dir: conf/vehicle/calibrated

@@ -42,8 +42,24 @@ def processed_runs(processed_root: Path, testday: str) -> list[tuple[str, dict]]
     return [(p.stem, read_metadata(p)) for p in sorted(folder.glob("*.parquet"))]
 
 
+def root_design(vehicle: Vehicle, max_depth: int = 20) -> Vehicle:
+    """The design car a calibrated vehicle descends from: follows ``provenance.design_vehicle``
+    (an earlier day's calibrated car names the config it started from) to a vehicle without
+    provenance. Its motor Kt is what the controller converts torque requests with."""
+    v = vehicle
+    for _ in range(max_depth):
+        name = (v.provenance or {}).get("design_vehicle")
+        if not name:
+            return v
+        v = load_vehicle(str(name))
+    raise ValueError(f"vehicle {vehicle.name!r}: provenance.design_vehicle chain longer than "
+                     f"{max_depth} (a loop?)")
+
+
 def calibration_inputs(processed_root: Path, testday: str, design: Vehicle) -> tuple[CalibrationInputs, dict]:
-    """The fits' inputs from processed runs and the design vehicle's constants."""
+    """The fits' inputs from processed runs and the starting vehicle's constants (the torque
+    command's Kt from its root design, ``root_design``)."""
+    root = root_design(design)
     runs = processed_runs(processed_root, testday)
     axles: dict[str, list[DynoRun]] = {"front": [], "rear": []}
     track = []
@@ -62,8 +78,9 @@ def calibration_inputs(processed_root: Path, testday: str, design: Vehicle) -> t
         a = getattr(design, axle)
         if not (a.driven and a.motor is not None):
             continue
+        root_motor = getattr(root, axle).motor or a.motor
         axle_inputs[axle] = AxleInputs(dyno_runs=tuple(dyno), gear_ratio=a.gear_ratio,
-                                       kt_design_nm_per_a=a.motor.kt_nm_per_a,
+                                       kt_design_nm_per_a=root_motor.kt_nm_per_a,
                                        corners=("fl", "fr") if axle == "front" else ("rl", "rr"))
     tv = TrackVehicle(mass_kg=design.mass_kg, wheel_radius_m=design.tire_radius_m,
                       gear_ratio={ax: getattr(design, ax).gear_ratio for ax in axle_inputs},
@@ -142,10 +159,13 @@ def run_calibration(testday: str, design_name: str | None, processed_root: Path,
     overrides = dict(report.update.overrides)
     fit_records = _jsonable(report.update.provenance)
     keep_design_back_emf(design, overrides, fit_records)
-    calibrated = replace_paths(design, {**overrides,
-                                        "name": f"{design.name}_calibrated_{testday}"})
-    provenance = {"test_day": testday, "design_vehicle": design.name, "data_sha256": hashes,
-                  "fits": fit_records}
+    calibrated = replace_paths(design, {**overrides, "name": f"{root_design(design).name}"
+                                        f"_calibrated_{testday}"})
+    # design_vehicle is the config the calibration started from (conf/vehicle/<name>): the
+    # design car, or an earlier day's calibrated car, whose own test day is kept as base_test_day
+    provenance = {"test_day": testday, "design_vehicle": design_name,
+                  "base_test_day": (design.provenance or {}).get("test_day"),
+                  "data_sha256": hashes, "fits": fit_records}
     doc = vehicle_to_dict(calibrated)
     doc["provenance"] = provenance
     conf_dir.mkdir(parents=True, exist_ok=True)
@@ -154,7 +174,7 @@ def run_calibration(testday: str, design_name: str | None, processed_root: Path,
                  "edit.\n")
         yaml.safe_dump(_jsonable(doc), fh, sort_keys=False)
     summary = {
-        "test_day": testday, "design_vehicle": design.name,
+        "test_day": testday, "design_vehicle": design_name,
         "overrides": _jsonable(overrides),
         "fits": fit_records,
         "comparisons": {k: _jsonable(getattr(v, "__dict__", str(v)))
@@ -185,7 +205,7 @@ def fit_options(calibration_cfg: Any, params_file: str | None) -> dict:
 @hydra.main(config_path=str(CONF_DIR), config_name="calibrate", version_base="1.3")
 def _app(cfg: DictConfig) -> None:
     try:
-        summary = run_calibration(cfg.testday, cfg.vehicle, Path(cfg.processed_root),
+        summary = run_calibration(cfg.testday, cfg.base_vehicle, Path(cfg.processed_root),
                                   Path(cfg.out_root), Path(cfg.calibrated_conf_dir),
                                   fit_options(cfg.calibration, cfg.get("params_file")))
     except (FileNotFoundError, ValueError, KeyError) as exc:

@@ -109,12 +109,14 @@ def trend_table(days: list[DayCalibration]) -> pd.DataFrame:
 
 
 def day_to_day_changes(days: list[DayCalibration], k_sigma: float = 3.0) -> list[Agreement]:
-    """Each numeric parameter's consecutive pair of days compared (``compare``); pairs where
+    """Each numeric parameter's consecutive pair of days compared (``compare``: difference = the
+    later day's estimate - the earlier day's, ``a`` the later fit); pairs where
     either day is not ok come back with status not_observed and the reason."""
     out = []
     for prev, cur in zip(days, days[1:]):
         for name in sorted(set(prev.fits) & set(cur.fits)):
-            out.append(compare(prev.fits[name], cur.fits[name], k_sigma=k_sigma,
+            # difference = later day - earlier day
+            out.append(compare(cur.fits[name], prev.fits[name], k_sigma=k_sigma,
                                name=f"{name}: {prev.testday} -> {cur.testday}"))
     return out
 

@@ -65,7 +65,8 @@ def test_a_real_change_is_found_and_noise_is_not(three_days):
     small = changes[f"{r}: a_spring -> b_summer"]
     big = changes[f"{r}: b_summer -> c_autumn"]
     assert small.agree and abs(small.z) == pytest.approx(0.0001 / math.sqrt(2e-8), rel=1e-6)
-    assert not big.agree and big.z == pytest.approx(-0.0039 / math.sqrt(2e-8), rel=1e-6)
+    assert not big.agree and big.z == pytest.approx(0.0039 / math.sqrt(2e-8), rel=1e-6)
+    assert big.difference == pytest.approx(0.0039)  # later minus earlier
     # a day that did not observe Kt is never compared across
     kt = [c for n, c in changes.items() if n.startswith("rear.motor.kt_nm_per_a")]
     assert len(kt) == 2 and all(c.status == "not_observed" for c in kt)
