@@ -135,7 +135,8 @@ def section_reality(inp: ReportInputs, summaries: dict) -> tuple[str, dict]:
     if not summaries:
         raise MissingInput(f"no simulate outputs under {Path(inp.sim_root) / inp.testday / 'sim'}")
     rows = reality.reality_table(summaries)
-    tab = _table(["metric", "event", "unit", "design (expectation)", "calibrated (reality)",
+    start = (inp.calibration or {}).get("design_vehicle") or "design"
+    tab = _table(["metric", "event", "unit", f"{start} (expectation)", "calibrated (reality)",
                   "Δ", "Δ %", "guide's WR-217e Δ %"],
                  [[r.label, r.event, r.unit, r.design, r.calibrated, r.delta,
                    None if r.delta_pct is None else round(r.delta_pct, 2),
@@ -146,7 +147,13 @@ def section_reality(inp: ReportInputs, summaries: dict) -> tuple[str, dict]:
                if ev not in summaries.get(k, {})]
     note = (f'<p class="missing">No simulate output for: {_e(", ".join(missing))}</p>'
             if missing else "")
-    body = (f"{tab}<h3>Effects on the vehicle</h3><ul>{effects}</ul>{note}"
+    base = ""
+    if start.startswith("calibrated/"):
+        base = (f"<p>This day's calibration started from {_e(start)}, an earlier day's calibrated "
+                "car: the expectation column is that car, so the table shows what changed since "
+                "that day (reports/trend/ has every day's estimates side by side)."
+                "</p>")
+    body = (f"{base}{tab}<h3>Effects on the vehicle</h3><ul>{effects}</ul>{note}"
             "<p>Δ = calibrated − design; Δ % relative to design. Peak tire torque is "
             "F<sub>x</sub>·r<sub>tire</sub>, the largest of the four tires.</p>")
     metrics = {r.key: {"design": r.design, "calibrated": r.calibrated, "delta": r.delta,
