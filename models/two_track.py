@@ -27,7 +27,10 @@ def longitudinal_capacity(p, fz, ay_mps2, out_fx_cap, out_fy):
     """
     worst = 0.0
     for k in range(4):  # mu(Fz) F_z for both directions share the load-sensitivity factor
-        out_fx_cap[k] = friction_force_n(1.0, fz[k], p.ref_load_n, p.load_sens)
+        if k % 2 == 1 and fz[k] == fz[k - 1]:  # equal loads across the axle (a straight): one pow
+            out_fx_cap[k] = out_fx_cap[k - 1]
+        else:
+            out_fx_cap[k] = friction_force_n(1.0, fz[k], p.ref_load_n, p.load_sens)
     if ay_mps2 == 0.0:
         for k in range(4):
             out_fy[k] = 0.0
