@@ -1,7 +1,8 @@
 """Time all calibration fits together on demo-sized data (target ≤ 10 s on the 2-core machine).
 
 Demo size: for a front and a rear motor a shaft sweep and a wheel-hub sweep (current steps at four
-speeds, 200 Hz) plus a 30 s hold in saturation, and 20 endurance laps (~1600 s at 50 Hz) of car
+speeds, 200 Hz), a 30 s hold in saturation and speed sweeps into the back-EMF limit, and 20
+endurance laps (~1600 s at 50 Hz) of car
 logs. The data are the seeded synthetic generator of the calibration tests (known truth), so the
 benchmark also prints the recovery errors. Run::
 
@@ -17,9 +18,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from calibration.back_emf import fit_back_emf  # noqa: E402
 from calibration.current_limit import fit_current_limit  # noqa: E402
 from calibration.efficiency_map import fit_efficiency_map  # noqa: E402
 from calibration.motor_losses import fit_motor_losses  # noqa: E402
+from calibration.pack_capacity import fit_cell_capacity  # noqa: E402
 from calibration.pack_resistance import fit_pack_resistance  # noqa: E402
 from calibration.regeneration import detect_regeneration  # noqa: E402
 from calibration.runs import DynoRun, TrackVehicle, corner_view  # noqa: E402
@@ -30,6 +33,9 @@ from calibration.vehicle_update import cell_resistance_from_pack, vehicle_overri
 from tests.calibration import synthetic as syn  # noqa: E402
 
 SPEEDS = (1000, 2500, 4000, 5500)
+KE_V_PER_RADPS = {"front": 0.0816, "rear": 0.1429}  # the demo's line-to-line back-EMF lines
+R_V_OHM = {"front": 0.079, "rear": 0.042}
+TOP_RPM = {"front": 15000.0, "rear": 9000.0}  # sweeps up into the back-EMF limit (V/ke)
 
 
 def make_data(laps: int):
@@ -40,7 +46,10 @@ def make_data(laps: int):
         dyno[axle] = {
             "shaft": syn.dyno_run(m, seed=1, speeds_rpm=SPEEDS),
             "hold": syn.dyno_run(m, seed=2, currents_a=(260,), speeds_rpm=(2500,), hold_s=30.0),
-            "wheel": syn.dyno_run(m, seed=3, speeds_rpm=SPEEDS, measured_at="wheel")}
+            "wheel": syn.dyno_run(m, seed=3, speeds_rpm=SPEEDS, measured_at="wheel"),
+            "sweep": syn.back_emf_run(m, seed=5, ke_v_per_radps=KE_V_PER_RADPS[axle],
+                                      back_emf_resistance_ohm=R_V_OHM[axle],
+                                      segments=syn.sweep_segments(top_rpm=TOP_RPM[axle]))}
     track = syn.track_log(car, seed=4, duration_s=80.0 * laps)
     return car, dyno, track
 
@@ -67,6 +76,8 @@ def run_fits(car, dyno, track):
             d["shaft"], DynoRun(d["wheel"], measured_at="wheel", gear_ratio=m.gear_ratio)))
         timed(f"{axle}.losses", lambda: fit_motor_losses(d["shaft"], kt=out[f"{axle}.kt"]))
         timed(f"{axle}.efficiency_map", lambda: fit_efficiency_map(d["shaft"]))
+        timed(f"{axle}.back_emf", lambda: fit_back_emf(d["sweep"],
+                                                       kt_design_nm_per_a=m.kt_design_nm_per_a))
     veh = TrackVehicle(mass_kg=car.mass_kg, wheel_radius_m=car.wheel_radius_m,
                        gear_ratio={"front": car.front.gear_ratio, "rear": car.rear.gear_ratio},
                        cd_a_m2=car.cd_a_m2, cl_a_m2=car.cl_a_m2, rho_kgpm3=car.rho_kgpm3,
@@ -75,6 +86,7 @@ def run_fits(car, dyno, track):
         track, veh, {"front": out["front.kt"], "rear": out["rear.kt"]}))
     timed("pack", lambda: fit_pack_resistance(track, capacity_ah=car.pack.capacity_ah))
     timed("regen", lambda: detect_regeneration(track))
+    timed("capacity", lambda: fit_cell_capacity(track, cells_parallel=car.pack.cells_parallel))
 
     def update():
         fits = {}
@@ -85,10 +97,13 @@ def run_fits(car, dyno, track):
             fits[f"{axle}.transmission_efficiency"] = out[f"{axle}.eta_dyno"]
             fits[f"{axle}.motor.phase_resistance_ohm"] = out[f"{axle}.losses"].phase_resistance
             fits[f"{axle}.motor.no_load_current_a"] = out[f"{axle}.losses"].no_load_current
+            fits[f"{axle}.motor.ke_v_per_radps"] = out[f"{axle}.back_emf"].ke
+            fits[f"{axle}.motor.back_emf_resistance_ohm"] = out[f"{axle}.back_emf"].resistance
         fits["accumulator.cell_resistance_ohm"] = cell_resistance_from_pack(
             out["pack"].ls, cells_series=car.pack.cells_series,
             cells_parallel=car.pack.cells_parallel)
         fits["regen_enabled"] = out["regen"]
+        fits["accumulator.cell_capacity_ah"] = out["capacity"]
         return vehicle_overrides(fits, extra={"transmission_efficiency.track": out["eta_track"]})
 
     timed("vehicle_update", update)
@@ -128,6 +143,9 @@ def main() -> None:
              "rear.motor.no_load_current_a": car.rear.no_load_current_a,
              "accumulator.cell_resistance_ohm": car.pack.cell_resistance_ohm,
              "regen_enabled": car.regen,
+             "accumulator.cell_capacity_ah": car.pack.cell_capacity_ah,
+             **{f"{a}.motor.ke_v_per_radps": KE_V_PER_RADPS[a] for a in ("front", "rear")},
+             **{f"{a}.motor.back_emf_resistance_ohm": R_V_OHM[a] for a in ("front", "rear")},
              "transmission_efficiency.track": car.rear.transmission_efficiency}
     print("\nrecovery (value vs truth, error in std errors):")
     for key, rec in up.provenance.items():
