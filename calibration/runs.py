@@ -209,8 +209,16 @@ class ShaftPowerSamples:
     steady: np.ndarray | None = None
 
 
+# Power-balance fits need steady speed, not just steady current: in a speed ramp the torque
+# sensor's lag (20 ms on the demo dyno) biases T·ω by lag · dT/dt · ω, about 60 W in the rear
+# motor's 30 rad/s² back-EMF sweep, which the motor-loss fit saw as residual structure in speed.
+POWER_BALANCE_MAX_DW_DT_RADPS2 = 20.0
+
+
 def shaft_power_samples(run: DynoRun, **steady_kw: Any) -> ShaftPowerSamples:
-    """Channels of a shaft run as the motor-loss and efficiency-map fits use them."""
+    """Channels of a shaft run as the motor-loss and efficiency-map fits use them; steady
+    samples by ``steady_mask`` with |dω/dt| <= ``POWER_BALANCE_MAX_DW_DT_RADPS2`` unless given."""
+    steady_kw = {"max_dw_dt_radps2": POWER_BALANCE_MAX_DW_DT_RADPS2, **steady_kw}
     df = run.data
     if run.measured_at != "shaft" or require(df, POWER_COLUMNS):
         return ShaftPowerSamples(n=len(df))
