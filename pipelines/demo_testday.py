@@ -521,21 +521,34 @@ class TrackSensors:
 class LapVariation:
     """Default lap-to-lap driver variation: a per-lap pace loss and a smooth variation along
     the lap, applied as a time warp (dt scaled by ``factor`` >= 1; speeds / factor,
-    accelerations / factor^2; currents and torques unchanged). The factor never drops below
-    1: a driver does not beat the simulator's limit lap. A physically consistent alternative
-    is to run the lap simulator once per lap with perturbed driver parameters and pass the
-    multi-lap trace (with a ``lap`` column) to :func:`render_track_session`."""
+    accelerations / factor^2; currents and torques unchanged) where the driver has a choice:
+    in the corners and their entries and exits (weight 1 from half the lap's peak lateral
+    acceleration, spread over ``spread_s``), not on the straights, where the car is at full
+    throttle or at its power limit and every driver is as fast as the car. The factor never
+    drops below 1: a driver does not beat the simulator's limit lap. A physically consistent
+    alternative is to run the lap simulator once per lap with perturbed driver parameters and pass
+    the multi-lap trace (with a ``lap`` column) to :func:`render_track_session`."""
 
     pace_sd: float = 0.01
     local_sd: float = 0.015
     n_modes: int = 4
+    spread_s: float = 0.75
+
+    def corner_weight(self, lap: pd.DataFrame) -> np.ndarray:
+        """0 on the straights .. 1 in the corners and their entries/exits, per sample."""
+        from scipy.ndimage import maximum_filter1d, uniform_filter1d
+        a = np.abs(lap["accel_lat_mps2"].to_numpy(dtype=np.float64))
+        w = np.clip(a / max(0.5 * float(a.max()), 1e-9), 0.0, 1.0)
+        t = lap["time_s"].to_numpy()
+        n = max(int(round(self.spread_s / max(float(np.median(np.diff(t))), 1e-6))), 1)
+        return np.clip(uniform_filter1d(maximum_filter1d(w, n, mode="wrap"), n, mode="wrap"), 0, 1)
 
     def __call__(self, lap_index: int, lap: pd.DataFrame, rng: np.random.Generator) -> np.ndarray:
         u = lap["lap_distance_m"].to_numpy() / max(float(lap["lap_distance_m"].iloc[-1]), 1e-9)
-        f = np.full(len(u), 1.0 + abs(rng.normal(0.0, self.pace_sd)))
+        loss = np.full(len(u), abs(rng.normal(0.0, self.pace_sd)))
         for k in range(1, self.n_modes + 1):
-            f += rng.normal(0.0, self.local_sd / np.sqrt(self.n_modes)) * np.sin(2 * np.pi * k * u + rng.uniform(0, 2 * np.pi))
-        return np.clip(f, 1.0, 1.2)
+            loss += rng.normal(0.0, self.local_sd / np.sqrt(self.n_modes)) * np.sin(2 * np.pi * k * u + rng.uniform(0, 2 * np.pi))
+        return np.clip(1.0 + self.corner_weight(lap) * loss, 1.0, 1.2)
 
 
 def _uniform(df: pd.DataFrame, rate_hz: float) -> pd.DataFrame:
