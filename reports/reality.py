@@ -28,6 +28,7 @@ class Metric:
     event: str
     get: Callable[[dict], float | None]
     guide_pct: float | None = None  # the guide's WR-217e finding, % change (None: not given)
+    relative: bool = True  # False: a fraction (SOC) whose % change means nothing; delta only
 
 
 @dataclass(frozen=True)
@@ -73,8 +74,8 @@ METRICS = (
            _field("energy_terminal_kwh"), 0.0),
     Metric("endurance_mean_elec_power_kw", "Endurance mean electrical power", "kW", "endurance",
            _field("mean_elec_power_kw")),
-    Metric("endurance_soc_end", "Pack SOC at the end of the endurance", "-", "endurance",
-           _field("soc_end")),
+    Metric("endurance_soc_end", "Pack SOC at the end of the endurance (< 0: energy short of the "
+           "pack)", "-", "endurance", _field("soc_end"), relative=False),
 )
 
 
@@ -103,7 +104,8 @@ def reality_table(summaries: dict[str, dict[str, dict]], metrics=METRICS) -> lis
             vals.append(m.get(s) if s is not None else None)
         d, c = vals
         delta = c - d if d is not None and c is not None else None
-        pct = 100.0 * delta / d if delta is not None and d not in (0, 0.0) else None
+        pct = (100.0 * delta / d if m.relative and delta is not None and d not in (0, 0.0)
+               else None)
         rows.append(Row(m.key, m.label, m.unit, m.event, d, c, delta, pct, m.guide_pct))
     return rows
 

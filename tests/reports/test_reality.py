@@ -27,7 +27,8 @@ def test_lower_kt_is_slower_with_less_tire_torque(rows):
 def test_deltas_are_calibrated_minus_design(rows):
     for r in rows.values():
         assert r.delta == pytest.approx(r.calibrated - r.design)
-        assert r.delta_pct == pytest.approx(100 * (r.calibrated - r.design) / r.design)
+        if r.key != "endurance_soc_end":  # a fraction: no percent change (test below)
+            assert r.delta_pct == pytest.approx(100 * (r.calibrated - r.design) / r.design)
 
 
 def test_peak_tire_torque_follows_kt_times_current(rows, design, weak):
@@ -63,3 +64,5 @@ def test_endurance_verdict_says_whether_the_pack_lasts():
 def test_endurance_soc_row(rows):
     r = rows["endurance_soc_end"]
     assert 0.0 < r.calibrated < 1.0 and 0.0 < r.design < 1.0
+    # a fraction: the difference only, no percent change of a percentage
+    assert r.delta == pytest.approx(r.calibrated - r.design) and r.delta_pct is None
