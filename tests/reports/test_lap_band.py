@@ -6,8 +6,8 @@ import pandas as pd
 import pytest
 
 from reports.lap_band import (DRAG_SCALE, GRIP_SCALE, LapBandError, band_score, flying_laps,
-                              laps_on_grid, sim_speed_on_grid, speed_band, track_from_laps,
-                              tune_to_mean)
+                              laps_on_grid, plot_band, sim_speed_on_grid, speed_band,
+                              track_from_laps, tune_to_mean)
 from tests.reports.conftest import grip_scaled, lap_log
 
 
@@ -46,6 +46,23 @@ def test_grid_and_band_of_constant_laps():
     np.testing.assert_allclose(b.lower_mps, 8.0)
     np.testing.assert_allclose(b.upper_mps, 16.0)
     assert "2σ" in b.definition and "3 flying laps" in b.definition
+
+
+def test_band_figure_shows_the_errors_against_the_mean():
+    """Lower panel: everything relative to the band mean (band ±2σ around 0, sims' errors)."""
+    df, laps = _constant_laps([10.0, 12.0, 14.0])
+    ls = laps_on_grid(df, laps, ds_m=0.5)
+    b = speed_band(ls, k_sigma=2.0)
+    fig = plot_band(b, ls, sim_before_mps=np.full(b.distance_m.size, 11.0),
+                    sim_after_mps=np.full(b.distance_m.size, 12.5))
+    top, err = fig.axes
+    lines = {ln.get_label(): ln.get_ydata() for ln in err.get_lines()}
+    np.testing.assert_allclose(lines["lap sim, untuned"], -1.0)
+    np.testing.assert_allclose(lines["lap sim, tuned"], 0.5)
+    np.testing.assert_allclose(lines["mean of 3 laps"], 0.0)
+    np.testing.assert_allclose(err.collections[0].get_paths()[0].vertices[:, 1].max(), 4.0)
+    np.testing.assert_allclose({ln.get_label(): ln.get_ydata() for ln in top.get_lines()}
+                               ["lap sim, tuned"], 12.5)
 
 
 def test_band_contains_the_mean_and_widens_with_spread(design, track):
