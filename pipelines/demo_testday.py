@@ -103,8 +103,9 @@ class PackTruth:
         """Open-circuit pack voltage at ``soc`` (0..1), V."""
         return self.n_series * np.interp(soc, self.ocv_soc, self.ocv_cell_v)
 
-    def terminal(self, soc: float, power_w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Terminal voltage and current (V, A) delivering ``power_w`` at the terminals."""
+    def terminal(self, soc: float | np.ndarray, power_w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Terminal voltage and current (V, A) delivering ``power_w`` at the terminals at ``soc``
+        (a scalar or one per sample)."""
         voc = self.ocv_v(soc)
         r = self.resistance_ohm
         disc = np.maximum(voc * voc - 4 * r * power_w, 0.0)
@@ -261,6 +262,7 @@ def simulate_dyno(m: MotorTruth, pack: PackTruth, measured_at: str, rng: np.rand
     # oscillate (loop gain ~1: +1 V gives ~+24 A rear, whose sag takes ~1 V back), which left
     # the logged V_dc volts away from the V_dc that set the current.
     v_dc = pack.ocv_v(soc0) * np.ones(n)  # the DC voltage the current sees
+    soc = np.full(n, soc0)  # the SOC the run discharges to, refined with the current
     for _ in range(VOLTAGE_ITERATIONS):
         e_ll = m.kt_nm_per_a * omega / np.sqrt(3.0)
         v_avail = v_dc / np.sqrt(2.0)
@@ -274,8 +276,10 @@ def simulate_dyno(m: MotorTruth, pack: PackTruth, measured_at: str, rng: np.rand
         p_joule = 3.0 * i_ph ** 2 * m.phase_resistance_ohm
         p_in = t_em * omega + p_joule  # electrical power into the motor, W (T_em w includes speed losses)
         p_dc = np.where(p_in > 0, p_in / m.inverter_efficiency, 0.0) + 15.0  # + controller standby
-        # pack sag and SOC (coulomb counting)
-        _, i_dc = pack.terminal(soc0, p_dc)
+        # pack sag and SOC (coulomb counting); the DC current at the SOC of each sample: at soc0
+        # throughout, the logged V·I fell short of the power drawn by OCV(soc)/OCV(soc0) (0.5 %
+        # over a run), which the motor-loss fit took as a lower inverter loss
+        _, i_dc = pack.terminal(soc, p_dc)
         soc = soc0 - np.cumsum(i_dc) * dt_s / (pack.capacity_ah * 3600.0)
         v_sag = pack.ocv_v(soc) - pack.resistance_ohm * i_dc
         if np.max(np.abs(v_sag - v_dc)) < VOLTAGE_TOLERANCE_V:

@@ -33,10 +33,12 @@ def _truth(t: dict, axle: str) -> dict[str, float]:
             "motor.no_load_current_a": m["no_load_current_at_line_ke_a"],
             "motor.ke_v_per_radps": m["ke_v_per_radps"],
             "motor.back_emf_resistance_ohm": m["back_emf_resistance_ohm"],
+            "motor.inverter_efficiency": m["inverter_efficiency"],
             "transmission_efficiency": t[axle]["transmission_efficiency"]}
 
 
-REL = {"motor.no_load_current_a": 0.15, "motor.phase_resistance_ohm": 0.05}
+REL = {"motor.no_load_current_a": 0.05, "motor.phase_resistance_ohm": 0.02,
+       "motor.inverter_efficiency": 0.002}
 
 
 @pytest.mark.parametrize("axle", ["front", "rear"])
