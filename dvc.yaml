@@ -94,11 +94,13 @@ stages:
         - reports/reality.py
         - reports/lost_torque.py
         - reports/lap_band.py
+        - reports/lap_segments.py
         - reports/testday_report.py
         - pipelines/report.py
         - models
       outs:
         - reports/${key}/index.html
+        - reports/${key}/segments.csv
       metrics:
         - reports/${key}/metrics.json:
             cache: false

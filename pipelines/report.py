@@ -1,10 +1,12 @@
-"""Report stage: one self-contained HTML per test day, metrics.json and velocity.csv.
+"""Report stage: one self-contained HTML per test day, metrics.json, velocity.csv, segments.csv.
 
     python -m pipelines.report --testday demo [--processed data/processed
         --catalog data/catalog.duckdb --calibrated data/calibrated --sim outputs --out reports]
 
 Writes ``<out>/<testday>/index.html``, ``metrics.json`` (``dvc metrics``) and ``velocity.csv``
-(``dvc plots``: distance_m, mean_mps, lower_mps, upper_mps, sim_mps, sim_untuned_mps).
+(``dvc plots``: distance_m, mean_mps, lower_mps, upper_mps, sim_mps, sim_untuned_mps) and
+``segments.csv`` (one row per corner and straight: times measured / untuned / tuned sim, losses,
+apex or top speeds; ``reports.lap_segments``).
 The library is ``reports.testday_report.build_report``.
 """
 

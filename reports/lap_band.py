@@ -152,13 +152,18 @@ def band_score(band: SpeedBand, sim_speed_mps: np.ndarray) -> dict:
             "lap_time_s": grid_lap_time_s(band.distance_m, v)}
 
 
-def grid_lap_time_s(distance_m: np.ndarray, speed_mps: np.ndarray) -> float:
-    """Lap time [s] of a closed-lap speed profile on a uniform grid: sum of ds / mean segment
-    speed, the last segment wrapping to the start."""
+def cell_times_s(distance_m: np.ndarray, speed_mps: np.ndarray) -> np.ndarray:
+    """Time [s] in each cell of a closed-lap speed profile on a uniform grid: ds / mean cell
+    speed, the last cell wrapping to the start."""
     v = np.asarray(speed_mps, float)
     ds = float(distance_m[1] - distance_m[0])
     v_seg = 0.5 * (v + np.roll(v, -1))
-    return float(np.sum(ds / np.maximum(v_seg, 1e-6)))
+    return ds / np.maximum(v_seg, 1e-6)
+
+
+def grid_lap_time_s(distance_m: np.ndarray, speed_mps: np.ndarray) -> float:
+    """Lap time [s] of a closed-lap speed profile on a uniform grid (sum of ``cell_times_s``)."""
+    return float(np.sum(cell_times_s(distance_m, speed_mps)))
 
 
 def track_from_laps(lapset: LapSet, ds_m: float = 0.5, name: str = "logged_mean_lap") -> Track:

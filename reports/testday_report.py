@@ -1,8 +1,9 @@
-"""One self-contained HTML report per test day, plus ``metrics.json`` (for ``dvc metrics``) and
-``velocity.csv`` (for ``dvc plots``).
+"""One self-contained HTML report per test day, plus ``metrics.json`` (for ``dvc metrics``),
+``velocity.csv`` (for ``dvc plots``) and ``segments.csv`` (time per corner and straight).
 
     build_report("demo", processed_root=..., catalog_path=..., calibrated_root=..., sim_root=...,
-                 out_root="reports")  ->  reports/demo/{index.html, metrics.json, velocity.csv}
+                 out_root="reports")
+    ->  reports/demo/{index.html, metrics.json, velocity.csv, segments.csv}
 
 Sections: test day, reality vs expectation, lost torque, track data (band, tuned lap sim),
 calibration fits (status, reason, diagnostics), comparisons, ingest (runs, problems, channels),
@@ -20,6 +21,7 @@ import json
 import logging
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +30,7 @@ import pandas as pd
 from models.params import Vehicle, replace_path, replace_paths, vehicle_from_config
 from pipelines.ingest.store import load_run, read_metadata
 from pipelines.ingest.testday import ID_RE
-from reports import lap_band, lost_torque, reality
+from reports import lap_band, lap_segments, lost_torque, reality
 from reports.html import (e as _e, fig as _fig, img_bytes as _img_bytes, missing as _missing,
                           num as _num, table as _table)
 
@@ -194,6 +196,17 @@ class BandOutcome:
     soc_logged: float | None = None
     soc_source: str = "vehicle"
 
+    @property
+    def sims_mps(self) -> dict[str, np.ndarray]:
+        return {"untuned": self.tune.sim_before_mps, "tuned": self.tune.sim_after_mps}
+
+    @cached_property
+    def segments(self) -> list[lap_segments.SegmentTimes]:
+        """Time per corner and straight of the mean lap's curvature (``reports.lap_segments``)."""
+        segs = lap_segments.find_segments(self.band.distance_m,
+                                          self.lapset.curvature_1pm.mean(axis=0))
+        return lap_segments.segment_times(segs, self.lapset, self.sims_mps)
+
 
 def compute_band(inp: ReportInputs, calibrated: Vehicle) -> BandOutcome:
     runs = _track_runs(inp.processed_root, inp.testday)
@@ -260,8 +273,9 @@ def section_band(inp: ReportInputs, out: BandOutcome) -> tuple[str, dict]:
             f"{_num(out.soc_logged, 3)}) on the track built from the mean lap "
             "(speed and yaw rate, closed). Tuning: bounded least squares on the speed error "
             f"({t.lap_solves} lap solves; {_e(t.status)})</p>")
+    seg_body, seg_metrics = section_segments(out)
     body = (f"{_fig(fig, 'lap speed band')}{text}{scores}<h3>Tuned parameters</h3>{tuned}"
-            f"{values}<details><summary>Laps used</summary>{laps}</details>")
+            f"{values}{seg_body}<details><summary>Laps used</summary>{laps}</details>")
     metrics = {"run": out.run, "n_laps": b.n_laps, "k_sigma": b.k_sigma,
                "lap_length_m": ls.lap_length_m,
                "inside_share_before": t.score_before["inside_share"],
@@ -272,8 +286,54 @@ def section_band(inp: ReportInputs, out: BandOutcome) -> tuple[str, dict]:
                "logged_mean_soc": out.soc_logged,
                "sim_lap_time_s_before": t.score_before["lap_time_s"],
                "sim_lap_time_s_after": t.score_after["lap_time_s"],
-               "tuned_scales": t.scales, "tuned_values": t.values, "lap_solves": t.lap_solves}
+               "tuned_scales": t.scales, "tuned_values": t.values, "lap_solves": t.lap_solves,
+               "segments": seg_metrics}
     return body, metrics
+
+
+SEGMENT_COLUMNS = ("segment", "kind", "direction", "start_m", "end_m", "min_radius_m",
+                   "measured_mean_s", "measured_std_s", "measured_extreme_speed_mps",
+                   "untuned_s", "loss_vs_untuned_s", "untuned_extreme_speed_mps",
+                   "tuned_s", "loss_vs_tuned_s", "tuned_extreme_speed_mps")
+
+
+def section_segments(out: BandOutcome) -> tuple[str, dict]:
+    """Where the time goes: the time-slip figure and the per-segment table, with the metrics
+    (count, the corner and straight totals, the segment losing most to the tuned sim)."""
+    times = out.segments
+    fig = lap_segments.plot_time_slip(out.lapset, out.sims_mps, [t.segment for t in times],
+                                      title="time slip: mean of the flying laps vs the lap sim")
+    rows = [[t.segment.name, t.segment.kind + (f" ({t.segment.direction})"
+                                               if t.segment.direction else ""),
+             t.segment.start_m, t.segment.end_m, t.segment.min_radius_m, t.measured_mean_s,
+             t.measured_std_s, t.sim_s["tuned"], t.loss_s("tuned"), t.loss_s("untuned"),
+             t.measured_extreme_speed_mps, t.sim_extreme_speed_mps["tuned"]] for t in times]
+    table = _table(["segment", "kind", "from [m]", "to [m]", "min radius [m]",
+                    "measured [s]", "σ over laps [s]", "tuned sim [s]",
+                    "measured − tuned [s]", "measured − untuned [s]",
+                    "apex / top speed measured [m/s]", "apex / top speed tuned [m/s]"], rows)
+    worst = max(times, key=lambda t: t.loss_s("tuned"))
+    by_kind = {k: {sim: float(sum(t.loss_s(sim) for t in times if t.segment.kind == k))
+                   for sim in ("untuned", "tuned")} for k in ("corner", "straight")}
+    text = ("<p>Segments from the mean lap's curvature (corner: radius below 60 m, smoothed over "
+            "5 m; esses split where the curvature changes sign). Time per segment from ds / v on "
+            "the band grid; the measured time is the mean of the flying laps, so the segments "
+            "sum to the mean lap time. Loss &gt; 0: the car is slower there than the sim. "
+            f"Corners: {_num(by_kind['corner']['tuned'], 3)} s against the tuned sim "
+            f"({_num(by_kind['corner']['untuned'], 3)} s untuned); straights: "
+            f"{_num(by_kind['straight']['tuned'], 3)} s ({_num(by_kind['straight']['untuned'], 3)}"
+            f" s). Largest loss: {_e(worst.segment.name)}, {_num(worst.loss_s('tuned'), 3)} s. "
+            "Table: <code>segments.csv</code>.</p>")
+    body = (f"<h3>Where the time goes</h3>{_fig(fig, 'time slip')}{text}"
+            f"<details><summary>Segments ({len(times)})</summary>{table}</details>")
+    metrics = {"n": len(times), "loss_s": by_kind,
+               "largest_loss": {"segment": worst.segment.name,
+                                "loss_vs_tuned_s": worst.loss_s("tuned")}}
+    return body, metrics
+
+
+def segments_frame(out: BandOutcome) -> pd.DataFrame:
+    return pd.DataFrame(lap_segments.rows(out.segments), columns=list(SEGMENT_COLUMNS))
 
 
 VELOCITY_COLUMNS = ("distance_m", "mean_mps", "lower_mps", "upper_mps", "sim_mps",
@@ -376,8 +436,8 @@ def build_report(testday: str, *, processed_root, catalog_path, calibrated_root,
                  out_root, design: Vehicle | None = None, calibrated: Vehicle | None = None,
                  band_software_limit_w: float | None = None, band_soc: str | float = "vehicle",
                  k_sigma: float = 2.0, max_lap_solves: int = 60) -> dict:
-    """Write ``<out_root>/<testday>/{index.html, metrics.json, velocity.csv}``; returns the
-    metrics (with ``paths``)."""
+    """Write ``<out_root>/<testday>/{index.html, metrics.json, velocity.csv, segments.csv}``;
+    returns the metrics (with ``paths``)."""
     if not ID_RE.match(testday or ""):
         raise ValueError(f"test day id {testday!r} must match {ID_RE.pattern}")
     inp = ReportInputs(testday, Path(processed_root), Path(catalog_path), Path(calibrated_root),
@@ -443,10 +503,13 @@ def build_report(testday: str, *, processed_root, catalog_path, calibrated_root,
     sections.append(("Provenance", prov))
 
     velocity_path = out_dir / "velocity.csv"
+    segments_path = out_dir / "segments.csv"
     if band_out:
         velocity_frame(band_out[0]).to_csv(velocity_path, index=False, float_format="%.5g")
-    else:  # header only: the stage's declared output exists, and no stale trace survives
+        segments_frame(band_out[0]).to_csv(segments_path, index=False, float_format="%.6g")
+    else:  # header only: the stage's declared outputs exist, and no stale table survives
         velocity_path.write_text(",".join(VELOCITY_COLUMNS) + "\n", encoding="utf-8")
+        segments_path.write_text(",".join(SEGMENT_COLUMNS) + "\n", encoding="utf-8")
 
     generated = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     toc = "".join(f'<li><a href="#s{i}">{_e(t)}</a></li>' for i, (t, _) in enumerate(sections))
@@ -461,7 +524,7 @@ def build_report(testday: str, *, processed_root, catalog_path, calibrated_root,
                                           encoding="utf-8")
     metrics["paths"] = {"html": str(out_dir / "index.html"),
                         "metrics": str(out_dir / "metrics.json"),
-                        "velocity": str(velocity_path)}
+                        "velocity": str(velocity_path), "segments": str(segments_path)}
     return metrics
 
 

@@ -129,6 +129,29 @@ def test_velocity_csv_for_dvc_plots(built):
     assert v.distance_m.is_monotonic_increasing and v.distance_m.iloc[0] == 0.0
 
 
+def test_segments_csv_and_metrics(built):
+    """Time per corner and straight: the segments tile the lap, their measured times sum to
+    the mean flying lap on the band grid, and the metrics total the losses by kind."""
+    _, paths, metrics = built
+    seg = pd.read_csv(paths["out_root"] / DAY / "segments.csv")
+    assert {"corner", "straight"} <= set(seg.kind)
+    assert seg.start_m.iloc[0] == 0.0 and (seg.start_m.iloc[1:].to_numpy()
+                                            == seg.end_m.iloc[:-1].to_numpy()).all()
+    band = metrics["lap_band"]
+    assert seg.end_m.iloc[-1] == pytest.approx(band["lap_length_m"], rel=1e-5)  # CSV: 6 digits
+    assert seg.measured_mean_s.sum() == pytest.approx(band["mean_lap_time_s"], rel=0.01)
+    assert seg.tuned_s.sum() == pytest.approx(band["sim_lap_time_s_after"], rel=1e-5)
+    np.testing.assert_allclose(seg.loss_vs_tuned_s, seg.measured_mean_s - seg.tuned_s, atol=1e-5)
+    corners = seg[seg.kind == "corner"]
+    assert (corners.min_radius_m < 60).all() and seg[seg.kind == "straight"].min_radius_m.isna().all()
+    m = band["segments"]
+    assert m["n"] == len(seg)
+    assert m["loss_s"]["corner"]["tuned"] == pytest.approx(corners.loss_vs_tuned_s.sum(), abs=1e-3)
+    assert m["largest_loss"]["segment"] == seg.segment[seg.loss_vs_tuned_s.idxmax()]
+    doc = (paths["out_root"] / DAY / "index.html").read_text()
+    assert "Where the time goes" in doc and "time slip" in doc
+
+
 def test_html_is_self_contained_and_escaped(built):
     _, paths, _ = built
     doc = (paths["out_root"] / DAY / "index.html").read_text()
@@ -187,6 +210,8 @@ def test_no_laps_leaves_a_header_only_velocity_csv(tmp_path, design, weak, track
     assert "lap_band" in metrics["missing"] and "lap_band" not in metrics
     v = pd.read_csv(paths["out_root"] / DAY / "velocity.csv")
     assert v.empty and list(v.columns)[0] == "distance_m"
+    seg = pd.read_csv(paths["out_root"] / DAY / "segments.csv")
+    assert seg.empty and list(seg.columns)[:2] == ["segment", "kind"]
 
 
 def test_bad_testday_id(tmp_path):
