@@ -17,6 +17,8 @@ from omegaconf import DictConfig
 
 from models.events import accel_summary, lap_summary
 from models.solvers.lap import LapError, LapSettings, run_laps
+from models.studies.finish_limit import finish_limit
+from models.studies.power_limit_sweep import Endurance
 from models.track import TrackError, load_track, track_from_config
 from pipelines.config import CONF_DIR
 from models.params import VehicleConfigError, replace_path, vehicle_from_config, vehicle_to_dict
@@ -65,6 +67,12 @@ def _run_lap_event(cfg: DictConfig, vehicle, out_dir: Path) -> dict:
     summary = lap_summary(res, vehicle, event.name)
     for w in res.warnings:
         log.warning(w)
+    if event.get("finish_limit") and track.closed and res.has_electrical \
+            and vehicle.power_limit.mode.value == "electrical":
+        summary["finish_limit"] = finish_limit(
+            vehicle, track, Endurance(standing_start=bool(event.standing_start),
+                                      settings=LapSettings(model=cfg.model), laps=int(laps))
+        ).as_dict()
     if cfg.get("plots", True):
         from reports.lap_plots import write_lap_plots as plots
     else:

@@ -7,3 +7,6 @@ distance_km: 22.0
 laps: null
 standing_start: true
 software_limit_w: 40000.0   # guide: the 40 kW endurance limit (null: the vehicle's own setting)
+# the highest software limit [W] at which the pack lasts the event (models/studies/finish_limit.py;
+# ~10 more endurance runs, bisection to 250 W): summary.json `finish_limit`
+finish_limit: true
