@@ -16,6 +16,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 
+from models.studies.finish_limit import describe as describe_finish_limit
+
 KINDS = ("design", "calibrated")
 EVENTS = ("accel", "autocross", "endurance")
 
@@ -60,6 +62,14 @@ def _field(name: str) -> Callable[[dict], float | None]:
     return get
 
 
+def _finish_limit_kw(summary: dict) -> float | None:
+    """The highest software limit the pack lasts the endurance at [kW] (summary
+    ``finish_limit``, ``models.studies.finish_limit``): None when not searched or not found;
+    the search's upper bound (the rule limit) when the car lasts even there."""
+    fl = summary.get("finish_limit") or {}
+    return None if fl.get("limit_w") is None else float(fl["limit_w"]) / 1e3
+
+
 METRICS = (
     Metric("accel_time_s", "Accel time (75 m)", "s", "accel", _field("time_s"), 40.0),
     Metric("accel_peak_tire_torque_nm", "Peak tire torque (accel, any tire)", "N·m", "accel",
@@ -76,6 +86,8 @@ METRICS = (
            _field("mean_elec_power_kw")),
     Metric("endurance_soc_end", "Pack SOC at the end of the endurance (< 0: energy short of the "
            "pack)", "-", "endurance", _field("soc_end"), relative=False),
+    Metric("endurance_finish_limit_kw", "Highest endurance power limit the pack lasts at",
+           "kW", "endurance", _finish_limit_kw),
 )
 
 
@@ -125,7 +137,8 @@ def effects_text(rows: list[Row]) -> list[str]:
 def endurance_verdict(summaries: dict[str, dict[str, dict]]) -> list[str]:
     """Whether each simulated car finishes the endurance on its pack (the guide: "the car still
     would have been able to finish an endurance"): from the endurance summary's
-    ``min_soc_distance_m`` (None: SOC never fell below the pack's min_soc) and ``soc_end``."""
+    ``min_soc_distance_m`` (None: SOC never fell below the pack's min_soc) and ``soc_end``, and
+    the highest software limit it would finish at (``finish_limit``) where the summary has it."""
     out = []
     for kind in KINDS:
         s = summaries.get(kind, {}).get("endurance")
@@ -133,10 +146,13 @@ def endurance_verdict(summaries: dict[str, dict[str, dict]]) -> list[str]:
             continue
         where = s.get("min_soc_distance_m")
         if where is None:
-            out.append(f"The {kind} car finishes the endurance on its pack "
-                       f"(SOC at the end {float(s['soc_end']):.3f}).")
+            text = (f"The {kind} car finishes the endurance on its pack "
+                    f"(SOC at the end {float(s['soc_end']):.3f})")
         else:
-            out.append(f"The {kind} car's pack falls below its min_soc at "
-                       f"{float(where):,.0f} m of {float(s['distance_m']):,.0f} m: it would not "
-                       "finish the endurance.")
+            text = (f"The {kind} car's pack falls below its min_soc at "
+                    f"{float(where):,.0f} m of {float(s['distance_m']):,.0f} m: it would not "
+                    "finish the endurance")
+        if s.get("finish_limit"):
+            text += "; " + describe_finish_limit(s["finish_limit"])
+        out.append(text + ".")
     return out

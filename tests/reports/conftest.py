@@ -12,6 +12,8 @@ from models.events import accel_summary, lap_summary
 from models.params import Vehicle, replace_paths, vehicle_to_dict
 from models.solvers.accel import run_accel
 from models.solvers.lap import run_laps
+from models.studies.finish_limit import finish_limit
+from models.studies.power_limit_sweep import Endurance
 from models.track import Track, load_track
 from reports.lap_band import GRIP_SCALE, apply_scales
 
@@ -78,6 +80,8 @@ def write_summaries(sim_root: Path, testday: str, vehicles: dict[str, Vehicle], 
                 v = veh if ev == "autocross" else replace_paths(
                     veh, {"power_limit.software_limit_w": 40_000.0})
                 s = lap_summary(run_laps(v, track, n_laps=laps, standing_start=True), v, ev)
+                if ev == "endurance":  # as pipelines.sim writes it (event.finish_limit)
+                    s["finish_limit"] = finish_limit(v, track, Endurance(laps=laps)).as_dict()
             s["vehicle_params"] = vehicle_to_dict(veh)
             (out / "summary.json").write_text(json.dumps(s))
 

@@ -59,6 +59,18 @@ def test_endurance_verdict_says_whether_the_pack_lasts():
     assert text[0] == "The design car finishes the endurance on its pack (SOC at the end 0.210)."
     assert text[1].startswith("The calibrated car's pack falls below its min_soc at 18,400 m")
     assert endurance_verdict({"design": {"accel": {}}}) == []
+    found = {"status": "found", "limit_w": 33_710.0, "tol_w": 250.0, "time_s": 1263.5,
+             "energy_terminal_wh": 6776.7, "min_soc": 0.052}
+    text = endurance_verdict({"calibrated": {"endurance": short | {"finish_limit": found}}})
+    assert text[0].endswith("finish the endurance; the highest software limit it finishes at "
+                            "is 33.71 kW (within 0.25 kW; endurance 1263.5 s, 6.78 kWh, lowest "
+                            "SOC 0.052).")
+
+
+def test_finish_limit_row(rows):
+    """The short test endurance lasts at the rule limit for both cars: the row is that bound."""
+    r = rows["endurance_finish_limit_kw"]
+    assert r.design == r.calibrated == 80.0 and r.delta == 0.0
 
 
 def test_endurance_soc_row(rows):
