@@ -204,6 +204,23 @@ def plot_time_slip(lapset: LapSet, sims_mps: dict[str, np.ndarray], segments: li
     return fig
 
 
+def apex_speed_ratio(times: list[SegmentTimes], sim: str) -> dict:
+    """(v_apex,measured / v_apex,sim)² over the corners: median, quartiles, count. 1: the sim
+    corners as fast as the car at the apexes. In a grip-limited corner v² ∝ μ (the sim's
+    cornering limit moves one for one with a grip scale), so a ratio below 1 says the car
+    corners with less grip than the sim, whatever the driver does on entry and exit, which a
+    least-squares tuning on the whole lap absorbs too. The measured apex is the minimum of the
+    laps' mean resampled on the grid, a little above the true minimum: laps driven at grip × 0.95
+    give 0.974 against the sim at grip 1 (tests/reports/test_report.py)."""
+    r = np.array([(t.measured_extreme_speed_mps / t.sim_extreme_speed_mps[sim]) ** 2
+                  for t in times if t.segment.kind == "corner"
+                  and t.sim_extreme_speed_mps[sim] > 0])
+    if r.size == 0:
+        return {"n": 0, "median": None, "q25": None, "q75": None}
+    q25, med, q75 = np.percentile(r, [25, 50, 75])
+    return {"n": int(r.size), "median": float(med), "q25": float(q25), "q75": float(q75)}
+
+
 def rows(times: list[SegmentTimes]) -> list[dict]:
     """Plain dict rows (CSV / JSON), one per segment."""
     return [t.row() for t in times]

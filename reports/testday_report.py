@@ -313,6 +313,7 @@ def section_segments(out: BandOutcome) -> tuple[str, dict]:
                     "measured − tuned [s]", "measured − untuned [s]",
                     "apex / top speed measured [m/s]", "apex / top speed tuned [m/s]"], rows)
     worst = max(times, key=lambda t: t.loss_s("tuned"))
+    apex = {sim: lap_segments.apex_speed_ratio(times, sim) for sim in ("untuned", "tuned")}
     by_kind = {k: {sim: float(sum(t.loss_s(sim) for t in times if t.segment.kind == k))
                    for sim in ("untuned", "tuned")} for k in ("corner", "straight")}
     text = ("<p>Segments from the mean lap's curvature (corner: radius below 60 m, smoothed over "
@@ -323,10 +324,17 @@ def section_segments(out: BandOutcome) -> tuple[str, dict]:
             f"({_num(by_kind['corner']['untuned'], 3)} s untuned); straights: "
             f"{_num(by_kind['straight']['tuned'], 3)} s ({_num(by_kind['straight']['untuned'], 3)}"
             f" s). Largest loss: {_e(worst.segment.name)}, {_num(worst.loss_s('tuned'), 3)} s. "
-            "Table: <code>segments.csv</code>.</p>")
+            "Table: <code>segments.csv</code>.</p>"
+            f"<p>Apex speeds, (measured / sim)² over {apex['untuned']['n']} corners (1: the "
+            "sim corners as fast as the car; in a grip-limited corner v² ∝ μ, so below 1 is "
+            "less grip than the sim's, whatever the driver does on entry and exit; the measured "
+            "apex can read up to ~2.5 % high from resampling): against the untuned sim median "
+            f"{_num(apex['untuned']['median'], 4)} (quartiles {_num(apex['untuned']['q25'], 4)}–"
+            f"{_num(apex['untuned']['q75'], 4)}), against the tuned sim "
+            f"{_num(apex['tuned']['median'], 4)}.</p>")
     body = (f"<h3>Where the time goes</h3>{_fig(fig, 'time slip')}{text}"
             f"<details><summary>Segments ({len(times)})</summary>{table}</details>")
-    metrics = {"n": len(times), "loss_s": by_kind,
+    metrics = {"n": len(times), "loss_s": by_kind, "apex_speed_ratio_sq": apex,
                "largest_loss": {"segment": worst.segment.name,
                                 "loss_vs_tuned_s": worst.loss_s("tuned")}}
     return body, metrics

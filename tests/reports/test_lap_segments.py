@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from reports.lap_band import LapSet, cell_times_s, grid_lap_time_s
-from reports.lap_segments import find_segments, plot_time_slip, segment_times, time_slip_s
+from reports.lap_segments import (apex_speed_ratio, find_segments, plot_time_slip,
+                                  segment_times, time_slip_s)
 
 DS = 0.5
 
@@ -93,6 +94,11 @@ def test_segment_times_sum_to_the_lap_and_locate_a_loss():
     # laps identical to the sim: no loss anywhere
     same = segment_times(segs, _lapset(d, [v, v], k), {"tuned": v})
     assert max(abs(t.loss_s("tuned")) for t in same) < 1e-12
+    # apex speeds squared against the sim: 0.81 in C2, 1 in the two other corners
+    apex = apex_speed_ratio(times, "tuned")
+    assert apex["n"] == 3 and apex["median"] == pytest.approx(1.0)
+    assert apex["q25"] == pytest.approx(0.5 * (0.81 + 1.0))
+    assert apex_speed_ratio([t for t in times if t.segment.kind == "straight"], "tuned")["n"] == 0
     row = times[3].row()
     assert row["segment"] == "C2" and row["loss_vs_tuned_s"] == pytest.approx(loss["C2"])
 

@@ -148,6 +148,12 @@ def test_segments_csv_and_metrics(built):
     assert m["n"] == len(seg)
     assert m["loss_s"]["corner"]["tuned"] == pytest.approx(corners.loss_vs_tuned_s.sum(), abs=1e-3)
     assert m["largest_loss"]["segment"] == seg.segment[seg.loss_vs_tuned_s.idxmax()]
+    # the laps were driven with grip × TRUE_GRIP (0.95): the apex speeds see the lower grip
+    # (v² ∝ μ), to within the ~2.5 % the 50 Hz sampling and the rebuilt track's smoothing add
+    apex = m["apex_speed_ratio_sq"]["untuned"]
+    assert apex["n"] == len(corners)
+    assert TRUE_GRIP - 0.005 < apex["median"] < TRUE_GRIP + 0.03 < 0.99
+    assert apex["q25"] <= apex["median"] <= apex["q75"]
     doc = (paths["out_root"] / DAY / "index.html").read_text()
     assert "Where the time goes" in doc and "time slip" in doc
 
