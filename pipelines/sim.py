@@ -30,31 +30,53 @@ log = logging.getLogger("lapcal.sim")
 def run_event(cfg: DictConfig, out_dir: Path) -> dict:
     """Library entry of the stage: validated vehicle -> solver -> outputs in out_dir."""
     vehicle = vehicle_from_config(cfg.vehicle)
-    event = cfg.event
     out_dir.mkdir(parents=True, exist_ok=True)
+    res, summary, used = simulate_event(cfg, vehicle)
+    if getattr(res, "nonconverged_steps", 0):  # accel; lap results carry warnings
+        log.warning("load transfer did not converge on %d steps", res.nonconverged_steps)
+    for w in getattr(res, "warnings", ()):
+        log.warning(w)
+    plots = None
+    if cfg.get("plots", True):
+        if cfg.event.get("kind") == "lap":
+            from reports.lap_plots import write_lap_plots as plots
+        else:
+            from reports.accel_plots import write_accel_plots as plots
+    return _write_outputs(res, summary, used, out_dir, plots)
+
+
+def simulate_event(cfg: DictConfig, vehicle, finish: bool = True):
+    """The event of ``cfg`` (conf/event/*.yaml settings, ``cfg.model``, ``cfg.track``) for
+    ``vehicle``, without files: (solver result, summary, the vehicle as run, e.g. with the
+    event's software limit). ``finish=False`` skips the endurance's finish-limit search."""
+    event = cfg.event
     if event.get("kind") == "lap":
-        return _run_lap_event(cfg, vehicle, out_dir)
+        return _lap_event(cfg, vehicle, finish)
     if event.name != "accel":
         raise ValueError(f"event.name = {event.name!r}: expected accel, skidpad, autocross or "
                          "endurance")
     res = run_accel(vehicle, distance_m=event.distance_m, dt_s=event.dt_s, model=cfg.model,
                     max_time_s=event.max_time_s, tol_mps2=event.tol_mps2,
                     max_iter=event.max_iter)
-    summary = accel_summary(res, vehicle)
-    if res.nonconverged_steps:
-        log.warning("load transfer did not converge on %d steps", res.nonconverged_steps)
-    if cfg.get("plots", True):
-        from reports.accel_plots import write_accel_plots as plots
-    else:
-        plots = None
-    return _write_outputs(res, summary, vehicle, out_dir, plots)
+    return res, accel_summary(res, vehicle), vehicle
 
 
-def _run_lap_event(cfg: DictConfig, vehicle, out_dir: Path) -> dict:
-    event = cfg.event
+_TRACK_CACHE: dict[tuple, object] = {}
+
+
+def _event_track(cfg: DictConfig):
     track_cfg = cfg.get("track")
-    track = (track_from_config(track_cfg) if track_cfg else
-             load_track(event.default_track, ds_m=cfg.get("ds_m", 0.5)))
+    if track_cfg:
+        return track_from_config(track_cfg)
+    key = (cfg.event.default_track, float(cfg.get("ds_m", 0.5)))
+    if key not in _TRACK_CACHE:  # a bundled track, the same for every run of a process
+        _TRACK_CACHE[key] = load_track(key[0], ds_m=key[1])
+    return _TRACK_CACHE[key]
+
+
+def _lap_event(cfg: DictConfig, vehicle, finish: bool):
+    event = cfg.event
+    track = _event_track(cfg)
     if event.get("software_limit_w") is not None:
         vehicle = replace_path(vehicle, "power_limit.software_limit_w",
                                float(event.software_limit_w))
@@ -65,19 +87,13 @@ def _run_lap_event(cfg: DictConfig, vehicle, out_dir: Path) -> dict:
                    standing_start=bool(event.standing_start),
                    settings=LapSettings(model=cfg.model))
     summary = lap_summary(res, vehicle, event.name)
-    for w in res.warnings:
-        log.warning(w)
-    if event.get("finish_limit") and track.closed and res.has_electrical \
+    if finish and event.get("finish_limit") and track.closed and res.has_electrical \
             and vehicle.power_limit.mode.value == "electrical":
         summary["finish_limit"] = finish_limit(
             vehicle, track, Endurance(standing_start=bool(event.standing_start),
                                       settings=LapSettings(model=cfg.model), laps=int(laps))
         ).as_dict()
-    if cfg.get("plots", True):
-        from reports.lap_plots import write_lap_plots as plots
-    else:
-        plots = None
-    return _write_outputs(res, summary, vehicle, out_dir, plots)
+    return res, summary, vehicle
 
 
 def _write_outputs(res, summary: dict, vehicle, out_dir: Path, plots) -> dict:
