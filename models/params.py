@@ -14,7 +14,9 @@ Every field is SI and carries its unit in its name where ambiguity is possible. 
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import typing
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any, Optional
@@ -341,9 +343,49 @@ def vehicle_to_dict(vehicle: Vehicle) -> dict:
     return OmegaConf.to_container(OmegaConf.structured(vehicle), resolve=True, enum_to_str=True)
 
 
+_HINTS: dict[type, dict[str, Any]] = {}
+
+
+def _float_field(node: Any, key: str) -> bool:
+    """Whether ``node.key`` is a dataclass field typed float or Optional[float]."""
+    cls = type(node)
+    if cls not in _HINTS:
+        _HINTS[cls] = typing.get_type_hints(cls)
+    return _HINTS[cls].get(key) in (float, Optional[float])
+
+
+def _replace_numbers(vehicle: Vehicle, changes: dict[str, Any]) -> Vehicle | None:
+    """The fast path of ``replace_paths``: every change a real number into a float field, by
+    ``dataclasses.replace`` along the path (no schema round trip, ~1000x faster); None if any
+    change is something else (then the schema decides)."""
+    out = vehicle
+    for dotted, value in changes.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return None
+        keys = dotted.split(".")
+        nodes = [out]
+        for k in keys[:-1]:
+            child = getattr(nodes[-1], k, None)
+            if child is None or not dataclasses.is_dataclass(child):
+                return None
+            nodes.append(child)
+        if not (dataclasses.is_dataclass(nodes[-1]) and _float_field(nodes[-1], keys[-1])):
+            return None
+        new: Any = float(value)
+        for node, k in zip(reversed(nodes), reversed(keys)):
+            new = dataclasses.replace(node, **{k: new})
+        out = new
+    return out
+
+
 def replace_paths(vehicle: Vehicle, changes: dict[str, Any]) -> Vehicle:
     """Copy of ``vehicle`` with dotted fields (``rear.motor.kt_nm_per_a``) replaced together,
-    validated once (so coupled fields such as ``accumulator.ocv_soc`` / ``ocv_v`` can change)."""
+    validated once (so coupled fields such as ``accumulator.ocv_soc`` / ``ocv_v`` can change).
+    Numbers into float fields go by ``dataclasses.replace``; anything else through the config
+    schema, which checks types and coerces strings to enums."""
+    fast = _replace_numbers(vehicle, changes)
+    if fast is not None:
+        return fast.validate()
     d = vehicle_to_dict(vehicle)
     for dotted, value in changes.items():
         node = d

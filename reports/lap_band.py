@@ -17,14 +17,13 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares
 
-from models.params import Vehicle
+from models.params import Vehicle, replace_paths
 from models.solvers.lap import LapSettings, run_laps
 from models.track import Track, from_speed_yaw
 
@@ -210,21 +209,10 @@ def _get(obj, dotted: str) -> float:
     return float(obj)
 
 
-def _set(obj, dotted: str, value: float):
-    head, _, rest = dotted.partition(".")
-    if not rest:
-        return dataclasses.replace(obj, **{head: value})
-    return dataclasses.replace(obj, **{head: _set(getattr(obj, head), rest, value)})
-
-
 def apply_scales(vehicle: Vehicle, params, scales) -> Vehicle:
-    """The vehicle with each parameter's fields multiplied by its scale (dataclasses.replace,
-    then validate: ~1000x faster than a round trip through the config schema)."""
-    out = vehicle
-    for p, x in zip(params, scales):
-        for path in p.paths:
-            out = _set(out, path, _get(vehicle, path) * float(x))
-    return out.validate()
+    """The vehicle with each parameter's fields multiplied by its scale (validated)."""
+    return replace_paths(vehicle, {path: _get(vehicle, path) * float(x)
+                                   for p, x in zip(params, scales) for path in p.paths})
 
 
 @dataclass
