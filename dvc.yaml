@@ -77,6 +77,7 @@ stages:
         - pipelines/simulate.py
         - reports/accel_plots.py
         - reports/lap_plots.py
+        - reports/reality.py      # the metrics whose uncertainty is propagated
       outs:
         - outputs/${key}/sim
 

@@ -8,7 +8,9 @@ into Hydra overrides of ``conf/sim.yaml`` for both vehicles (``sim_overrides``);
 own value.
 
 Writes ``<out>/<testday>/sim/<design|calibrated>/<event>/`` (summary.json, trace.parquet, plots),
-the inputs of the report's reality-vs-expectation table.
+the inputs of the report's reality-vs-expectation table, and
+``<out>/<testday>/sim/calibrated/uncertainty.json``: the σ of that table's metrics for the
+calibrated car from its fits' standard errors (``propagate_fit_uncertainty``).
 """
 
 from __future__ import annotations
@@ -92,10 +94,67 @@ def load_sim_section(params_file: Path | None) -> dict:
     return doc.get("simulate") or {}
 
 
+def fit_sigmas(testday: str, conf_dir: Path = CONF_DIR, max_depth: int = 20) -> dict[str, float]:
+    """Standard errors [SI] of the fitted vehicle parameters the calibrated car of ``testday``
+    carries: the applied, ok fits of its provenance, then those of its base day's car for what
+    this day did not fit (``base_test_day``, as far back as the chain goes)."""
+    out: dict[str, float] = {}
+    day, seen = testday, 0
+    while day and seen < max_depth:
+        path = conf_dir / "vehicle" / "calibrated" / f"{day}.yaml"
+        if not path.is_file():
+            break
+        prov = (yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("provenance") or {}
+        for name, fit in (prov.get("fits") or {}).items():
+            se = fit.get("std_error")
+            if (name not in out and fit.get("applied") and fit.get("status") == "ok"
+                    and isinstance(se, (int, float)) and not isinstance(se, bool)):
+                out[name] = float(se)
+        day, seen = prov.get("base_test_day"), seen + 1
+    return out
+
+
+def propagate_fit_uncertainty(testday: str, events=EVENTS, conf_dir: Path = CONF_DIR,
+                              knobs: dict | None = None, knobs_source: str = "params.yaml",
+                              vehicle_name: str | None = None,
+                              sigmas: dict[str, float] | None = None):
+    """σ of the reality table's metrics for the calibrated car (``vehicle_name``, default
+    ``calibrated/<testday>``) from its fits' standard errors (``sigmas``, default
+    ``fit_sigmas``; fits that are not one numeric vehicle field are left out) by
+    ``models.studies.uncertainty.propagate``; the finish-limit search is not repeated."""
+    from models.params import vehicle_from_config
+    from models.studies.parameters import get_param
+    from models.studies.uncertainty import propagate
+    from pipelines.sim import simulate_event
+    from reports.reality import METRICS
+
+    name = vehicle_name or f"calibrated/{testday}"
+    cfgs = {ev: compose_config("sim", [f"vehicle={name}", f"event={ev}"]
+                               + sim_overrides(knobs, ev, knobs_source)) for ev in events}
+    vehicle = vehicle_from_config(cfgs[events[0]].vehicle)
+    given = fit_sigmas(testday, conf_dir) if sigmas is None else sigmas
+    sigmas = {}
+    for path, se in given.items():
+        try:
+            value = get_param(vehicle, path)
+        except ValueError:
+            continue  # a fit that is not one vehicle field (efficiency map, track η)
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            sigmas[path] = se
+
+    def evaluate(v):
+        summaries = {ev: simulate_event(cfg, v, finish=False)[1] for ev, cfg in cfgs.items()}
+        return {m.key: m.get(summaries[m.event]) for m in METRICS if m.event in summaries}
+
+    return propagate(vehicle, sigmas, evaluate)
+
+
 def simulate_testday(testday: str, out_root: Path, events=EVENTS, conf_dir: Path = CONF_DIR,
-                     knobs: dict | None = None, knobs_source: str = "params.yaml") -> dict:
-    """Run every event for both vehicles, with the ``knobs`` of ``sim_overrides``; returns
-    {kind: {event: summary}}."""
+                     knobs: dict | None = None, knobs_source: str = "params.yaml",
+                     uncertainty: bool = True) -> dict:
+    """Run every event for both vehicles, with the ``knobs`` of ``sim_overrides``, and (unless
+    ``uncertainty`` is False) the calibrated car's metrics' σ from its fits into
+    ``<out>/<day>/sim/calibrated/uncertainty.json``; returns {kind: {event: summary}}."""
     cal_path = conf_dir / "vehicle" / "calibrated" / f"{testday}.yaml"
     if not cal_path.is_file():
         raise FileNotFoundError(f"{cal_path}: no calibrated vehicle (run the calibrate stage first)")
@@ -111,7 +170,19 @@ def simulate_testday(testday: str, out_root: Path, events=EVENTS, conf_dir: Path
             summary.pop("vehicle_params", None)
             results.setdefault(kind, {})[event] = summary
     (out_root / testday / "sim" / "summaries.json").write_text(json.dumps(results, indent=2))
+    if uncertainty:
+        u = propagate_fit_uncertainty(testday, tuple(events), conf_dir, knobs, knobs_source)
+        (out_root / testday / "sim" / "calibrated" / "uncertainty.json").write_text(
+            json.dumps(_finite(u.as_dict()), indent=2))
     return results
+
+
+def _finite(obj):
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite(v) for v in obj]
+    return None if isinstance(obj, float) and obj != obj else obj
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -121,10 +192,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--events", nargs="+", default=list(EVENTS))
     ap.add_argument("--params", type=Path, default=None,
                     help="DVC params file whose `simulate` section overrides conf/sim.yaml")
+    ap.add_argument("--no-uncertainty", action="store_true",
+                    help="skip propagating the fits' standard errors (2 runs per fitted field)")
     a = ap.parse_args(argv)
     knobs = load_sim_section(a.params)
     sim_overrides(knobs, "", str(a.params))  # reject a misspelt knob before any run
-    res = simulate_testday(a.testday, a.out, a.events, knobs=knobs, knobs_source=str(a.params))
+    res = simulate_testday(a.testday, a.out, a.events, knobs=knobs, knobs_source=str(a.params),
+                           uncertainty=not a.no_uncertainty)
     for kind, evs in res.items():
         for ev, s in evs.items():
             print(f"{kind:10s} {ev:10s} time {s['time_s']:9.3f} s  peak elec "

@@ -106,6 +106,15 @@ def load_summaries(sim_root: Path | str, testday: str) -> dict[str, dict[str, di
     return out
 
 
+def load_uncertainty(sim_root: Path | str, testday: str) -> dict[str, dict]:
+    """{metric key: {value, std, contributions}} of the calibrated car from the simulate stage's
+    ``<sim_root>/<testday>/sim/calibrated/uncertainty.json`` ({} when it was not written)."""
+    p = Path(sim_root) / testday / "sim" / "calibrated" / "uncertainty.json"
+    if not p.is_file():
+        return {}
+    return (json.loads(p.read_text(encoding="utf-8")).get("metrics") or {})
+
+
 def reality_table(summaries: dict[str, dict[str, dict]], metrics=METRICS) -> list[Row]:
     """One row per metric; a value is None where its event was not simulated."""
     rows = []

@@ -137,10 +137,20 @@ def section_reality(inp: ReportInputs, summaries: dict) -> tuple[str, dict]:
     if not summaries:
         raise MissingInput(f"no simulate outputs under {Path(inp.sim_root) / inp.testday / 'sim'}")
     rows = reality.reality_table(summaries)
+    unc = reality.load_uncertainty(inp.sim_root, inp.testday)
     start = (inp.calibration or {}).get("design_vehicle") or "design"
+
+    def sigma(r):
+        return (unc.get(r.key) or {}).get("std")
+
+    def top(r):
+        c = (unc.get(r.key) or {}).get("contributions") or {}
+        return next(iter(c), None) if sigma(r) else None
+
     tab = _table(["metric", "event", "unit", f"{start} (expectation)", "calibrated (reality)",
-                  "Δ", "Δ %", "guide's WR-217e Δ %"],
-                 [[r.label, r.event, r.unit, r.design, r.calibrated, r.delta,
+                  "± 1σ from the fits", "largest contributor", "Δ", "Δ %",
+                  "guide's WR-217e Δ %"],
+                 [[r.label, r.event, r.unit, r.design, r.calibrated, sigma(r), top(r), r.delta,
                    None if r.delta_pct is None else round(r.delta_pct, 2),
                    None if r.guide_pct is None else round(r.guide_pct, 1)] for r in rows])
     effects = "".join(f"<li>{_e(t)}</li>" for t in reality.effects_text(rows)
@@ -157,9 +167,13 @@ def section_reality(inp: ReportInputs, summaries: dict) -> tuple[str, dict]:
                 "</p>")
     body = (f"{base}{tab}<h3>Effects on the vehicle</h3><ul>{effects}</ul>{note}"
             "<p>Δ = calibrated − design; Δ % relative to design. Peak tire torque is "
-            "F<sub>x</sub>·r<sub>tire</sub>, the largest of the four tires.</p>")
+            "F<sub>x</sub>·r<sub>tire</sub>, the largest of the four tires. ± 1σ: the "
+            "calibrated car's result moved by each applied fit's standard error (first order, "
+            "central differences, fits independent; <code>uncertainty.json</code> of the "
+            "simulate stage"
+            + ("" if unc else ": not written for this day") + ").</p>")
     metrics = {r.key: {"design": r.design, "calibrated": r.calibrated, "delta": r.delta,
-                       "delta_pct": r.delta_pct} for r in rows}
+                       "delta_pct": r.delta_pct, "calibrated_std": sigma(r)} for r in rows}
     return body, metrics
 
 

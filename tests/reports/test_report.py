@@ -9,9 +9,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from models.events import accel_summary
+from models.solvers.accel import run_accel
+from models.studies.uncertainty import propagate
 from pipelines.ingest.catalog import DDL
 from pipelines.ingest.store import write_run
 from reports.lost_torque import motor_envelope_nm
+from reports.reality import METRICS
 from reports.testday_report import build_report
 from tests.reports.conftest import grip_scaled, lap_log, write_summaries
 
@@ -88,6 +92,12 @@ def make_day(root, design, weak, track, with_catalog=True, with_sim=True):
     plt.close(fig)
     if with_sim:
         write_summaries(root / "sim", DAY, {"design": design, "calibrated": weak}, track)
+        # the simulate stage's uncertainty.json, for the accel metrics (the Kt fit's σ)
+        u = propagate(weak, {"rear.motor.kt_nm_per_a": 5e-4}, lambda v: {
+            m.key: m.get(accel_summary(run_accel(v, distance_m=75.0, dt_s=2e-3), v))
+            for m in METRICS if m.event == "accel"})
+        (root / "sim" / DAY / "sim" / "calibrated" / "uncertainty.json").write_text(
+            json.dumps(u.as_dict()))
     return dict(processed_root=processed, catalog_path=catalog,
                 calibrated_root=root / "calibrated", sim_root=root / "sim",
                 out_root=root / "reports")
@@ -118,6 +128,18 @@ def test_report_files_and_metrics(built):
     assert m["fits"]["rear.motor.kt_nm_per_a"]["value"] == pytest.approx(0.175)
     assert m["lost_torque"]["rear_shaft"]["lost_pct"] > 30
     assert m["ingest"]["problems"] == {"warning": 1}
+
+
+def test_reality_rows_carry_the_fits_uncertainty(built):
+    root, paths, metrics = built
+    u = json.loads((paths["sim_root"] / DAY / "sim" / "calibrated" / "uncertainty.json")
+                   .read_text())["metrics"]
+    r = metrics["reality"]
+    assert r["accel_time_s"]["calibrated_std"] == u["accel_time_s"]["std"] > 0
+    assert r["accel_peak_tire_torque_nm"]["calibrated_std"] > 0  # T = Kt·I at the launch
+    assert r["autocross_time_s"]["calibrated_std"] is None  # not propagated here
+    doc = (paths["out_root"] / DAY / "index.html").read_text()
+    assert "± 1σ from the fits" in doc and "rear.motor.kt_nm_per_a" in doc
 
 
 def test_velocity_csv_for_dvc_plots(built):
