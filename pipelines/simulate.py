@@ -117,11 +117,12 @@ def fit_sigmas(testday: str, conf_dir: Path = CONF_DIR, max_depth: int = 20) -> 
 def propagate_fit_uncertainty(testday: str, events=EVENTS, conf_dir: Path = CONF_DIR,
                               knobs: dict | None = None, knobs_source: str = "params.yaml",
                               vehicle_name: str | None = None,
-                              sigmas: dict[str, float] | None = None):
+                              sigmas: dict[str, float] | None = None, cfgs: dict | None = None):
     """σ of the reality table's metrics for the calibrated car (``vehicle_name``, default
     ``calibrated/<testday>``) from its fits' standard errors (``sigmas``, default
     ``fit_sigmas``; fits that are not one numeric vehicle field are left out) by
-    ``models.studies.uncertainty.propagate``; the finish-limit search is not repeated."""
+    ``models.studies.uncertainty.propagate``; the finish-limit search is not repeated).
+    ``cfgs``: the events' composed configs when the caller has them ({event: cfg})."""
     from models.params import vehicle_from_config
     from models.studies.parameters import get_param
     from models.studies.uncertainty import propagate
@@ -129,8 +130,8 @@ def propagate_fit_uncertainty(testday: str, events=EVENTS, conf_dir: Path = CONF
     from reports.reality import METRICS
 
     name = vehicle_name or f"calibrated/{testday}"
-    cfgs = {ev: compose_config("sim", [f"vehicle={name}", f"event={ev}"]
-                               + sim_overrides(knobs, ev, knobs_source)) for ev in events}
+    cfgs = cfgs or {ev: compose_config("sim", [f"vehicle={name}", f"event={ev}"]
+                                       + sim_overrides(knobs, ev, knobs_source)) for ev in events}
     vehicle = vehicle_from_config(cfgs[events[0]].vehicle)
     given = fit_sigmas(testday, conf_dir) if sigmas is None else sigmas
     sigmas = {}
@@ -161,17 +162,19 @@ def simulate_testday(testday: str, out_root: Path, events=EVENTS, conf_dir: Path
     prov = (yaml.safe_load(cal_path.read_text(encoding="utf-8")) or {}).get("provenance") or {}
     vehicles = {"design": prov.get("design_vehicle", "wr217e"), "calibrated": f"calibrated/{testday}"}
     results: dict = {}
+    cfgs: dict = {}
     for kind, name in vehicles.items():
         for event in events:
             cfg = compose_config("sim", [f"vehicle={name}", f"event={event}"]
                                  + sim_overrides(knobs, event, knobs_source))
+            cfgs.setdefault(kind, {})[event] = cfg
             out = out_root / testday / "sim" / kind / event
             summary = run_event(cfg, out)
             summary.pop("vehicle_params", None)
             results.setdefault(kind, {})[event] = summary
     (out_root / testday / "sim" / "summaries.json").write_text(json.dumps(results, indent=2))
     if uncertainty:
-        u = propagate_fit_uncertainty(testday, tuple(events), conf_dir, knobs, knobs_source)
+        u = propagate_fit_uncertainty(testday, tuple(events), conf_dir, cfgs=cfgs["calibrated"])
         (out_root / testday / "sim" / "calibrated" / "uncertainty.json").write_text(
             json.dumps(_finite(u.as_dict()), indent=2))
     return results
