@@ -18,8 +18,8 @@ from models.accumulator import max_power_w, pack_current_a
 from models.aero import drag_n
 from models.drive import (FX, FZ, GRIP, grip_capacity, motor_caps, motor_states, power_scale,
                           tractive_forces, voltage_binds)
-from models.kernel import PL_ELEC
-from models.torque_split import optimal_axle_scales
+from models.kernel import PL_ELEC, PL_MECH
+from models.torque_split import optimal_axle_scales, optimal_axle_scales_at_force
 
 
 @jit_inline
@@ -53,6 +53,19 @@ def accel_of(p, model, v, a, ay, limit_elec, kappa, w):
             for i in range(4):
                 w[FX, i] = 0.0
             k = 1.0
+        if p.pl_mode == PL_MECH:
+            # a mechanical limit on top: the force it allows, shared with the least DC power
+            total = 0.0
+            for i in range(4):
+                total += w[FX, i] * k
+            if total > 0.0 and total * v > p.pl_w:
+                f_star = p.pl_w / v
+                kf, kr = optimal_axle_scales_at_force(p, v, kappa, f_star, w[FX, 0] * k,
+                                                      w[FX, 1] * k, w[FX, 2] * k, w[FX, 3] * k)
+                k_eq = f_star / (total / k)  # the equivalent common scale, for the flag
+                for i in range(4):
+                    w[FX, i] *= k * (kf if i < 2 else kr) / k_eq
+                k = k_eq
     else:
         k = power_scale(p, v, kappa, limit_elec, w)
     total = 0.0
