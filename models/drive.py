@@ -93,13 +93,15 @@ def grip_capacity(p, model, speed_mps, ax_mps2, ay_mps2, w):
     the lateral utilisation (> 1: the turn cannot be held)."""
     df = downforce_n(p.rho, p.c_df, p.area_m2, speed_mps)
     fz = w[FZ]
+    front_share = 1.0 - p.swd  # the axles' steady-state share of the lateral force
     if model == POINT_MASS:
         point_mass_loads(p.mass_kg, df, fz)
+        front_share = 0.5  # one lumped contact: the lateral force is shared like its load
     elif model == BICYCLE:
         bicycle_loads(p, df, ax_mps2, fz)
     else:
         two_track_loads(p, df, ax_mps2, ay_mps2, fz)
-    return longitudinal_capacity(p, fz, ay_mps2, w[GRIP], w[FY])
+    return longitudinal_capacity(p, fz, ay_mps2, w[GRIP], w[FY], front_share)
 
 
 @jit_inline

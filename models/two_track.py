@@ -20,8 +20,10 @@ def two_track_loads(p, downforce_n, ax_mps2, ay_mps2, out_fz):
 
 
 @jit_inline
-def longitudinal_capacity(p, fz, ay_mps2, out_fx_cap, out_fy):
-    """Longitudinal grip [N] left per tire while carrying the turn's lateral force.
+def longitudinal_capacity(p, fz, ay_mps2, out_fx_cap, out_fy, front_share):
+    """Longitudinal grip [N] left per tire while carrying the turn's lateral force, of which the
+    front axle carries ``front_share`` (steady state: the static 1 − swd for the bicycle and the
+    two-track; 0.5 for the point mass, whose one lumped contact is shared equally).
 
     Returns the lateral utilisation of the most utilised axle (> 1: the turn cannot be held).
     """
@@ -37,7 +39,7 @@ def longitudinal_capacity(p, fz, ay_mps2, out_fx_cap, out_fy):
             out_fx_cap[k] *= p.mu_long
         return 0.0
     for axle in range(2):
-        share = (1.0 - p.swd) if axle == 0 else p.swd
+        share = front_share if axle == 0 else 1.0 - front_share
         fy_req = abs(p.mass_kg * ay_mps2 * share)
         i, j = 2 * axle, 2 * axle + 1
         cap = p.mu_lat * (out_fx_cap[i] + out_fx_cap[j])

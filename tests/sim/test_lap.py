@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from models.params import G_MPS2, replace_path
+from models.params import G_MPS2, replace_path, replace_paths
 from models.solvers.accel import run_accel
 from models.solvers.lap import LapError, run_laps
 from models.track import circle, load_track, straight
@@ -42,6 +42,27 @@ def test_load_sensitivity_and_cg_height_slow_the_skidpad(flat):
                     circle(9.125), standing_start=False).time_s
     lin = run_laps(flat, circle(9.125), standing_start=False).time_s
     assert lin < base < high  # lateral load transfer costs grip only with load sensitivity
+
+
+def test_point_mass_skidpad_closed_form_with_load_sensitivity(flat):
+    """One lumped contact (guide, Step 1): m v²/R = μ_lat Σ μ(F_z) F_z with F_z = (m g + q v²)/4
+    at every tire, μ(F_z) = (F_z / F_ref)^−s, whatever the static weight distribution (the
+    lateral force is shared like the load); the point mass is then the fastest of the three
+    models, since load transfer costs grip under load sensitivity."""
+    from models.solvers.lap import LapSettings
+    car = replace_paths(flat, {"c_df": 3.0, "load_sensitivity": 0.2, "swd": 0.6})
+    r_m = 9.125
+    q = 0.5 * car.air_density_kgpm3 * car.frontal_area_m2 * car.c_df
+    v = 10.0
+    for _ in range(200):  # fixed point of the closed form
+        fz = (car.mass_kg * G_MPS2 + q * v * v) / 4
+        f_lat = 4 * car.mu_lat * fz * (fz / car.reference_load_n) ** -car.load_sensitivity
+        v = math.sqrt(f_lat * r_m / car.mass_kg)
+    times = {m: run_laps(car, circle(r_m), standing_start=False,
+                         settings=LapSettings(model=m)) for m in ("point_mass", "bicycle",
+                                                                  "two_track")}
+    np.testing.assert_allclose(times["point_mass"]["speed_mps"], v, rtol=1e-4)
+    assert times["point_mass"].time_s < times["bicycle"].time_s < times["two_track"].time_s
 
 
 @pytest.mark.parametrize("name", ["wr217e", "traction_limit_80kw"])
