@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -165,8 +166,11 @@ def grid_lap_time_s(distance_m: np.ndarray, speed_mps: np.ndarray) -> float:
     return float(np.sum(cell_times_s(distance_m, speed_mps)))
 
 
-def track_from_laps(lapset: LapSet, ds_m: float = 0.5, name: str = "logged_mean_lap") -> Track:
-    """Closed track from the mean lap: ``from_speed_yaw`` of mean speed and mean curvature."""
+def track_from_laps(lapset: LapSet, ds_m: float = 0.5, name: str = "logged_mean_lap",
+                    smooth_window_m: float = 3.0) -> Track:
+    """Closed track from the mean lap: ``from_speed_yaw`` of mean speed and mean curvature
+    (Savitzky–Golay smoothed over ``smooth_window_m``; over 3 m the filter overshoots κ by
+    ~2.5 % at the ends of constant-radius arcs: use 0 where the apex curvature matters)."""
     v = lapset.speed_mps.mean(axis=0)
     k = lapset.curvature_1pm.mean(axis=0)
     step = lapset.lap_length_m / v.size
@@ -176,6 +180,7 @@ def track_from_laps(lapset: LapSet, ds_m: float = 0.5, name: str = "logged_mean_
     v_mid = np.maximum(0.5 * (v_c[1:] + v_c[:-1]), 0.1)
     t = np.concatenate(([0.0], np.cumsum(step / v_mid)))
     return from_speed_yaw(t, v_c, k_c * v_c, closed=True, ds_m=ds_m, name=name,
+                          smooth_window_m=smooth_window_m,
                           source=f"mean of {lapset.speed_mps.shape[0]} flying laps")
 
 
@@ -233,20 +238,28 @@ class TuneResult:
 
 def tune_to_mean(vehicle: Vehicle, track: Track, band: SpeedBand, lap_length_m: float,
                  params=DEFAULT_TUNING, max_lap_solves: int = 60,
-                 settings: LapSettings | None = None) -> TuneResult:
+                 settings: LapSettings | None = None,
+                 features: Callable[[np.ndarray], np.ndarray] | None = None) -> TuneResult:
     """Least-squares fit of the parameter scales so the sim's speed matches the mean lap.
 
-    Residual: ``v_sim(s_i) - v_mean(s_i)`` on the grid. Each evaluation is one lap solve; the
-    budget is a hard cap (a further request returns the last residual, so the optimiser stops).
+    Residual: ``v_sim(s_i) - v_mean(s_i)`` on the grid, or ``features(v_sim) -
+    features(v_mean)`` (e.g. ``lap_segments.apex_speeds``: each corner's slowest speed, where a
+    driver who reaches the limit is at the car's limit, wherever on the corner that is); the
+    scores are always over the whole lap. Each evaluation is one lap solve; the budget is a hard
+    cap (a further request returns the last residual, so the optimiser stops).
     Standard errors of the scales from ``(JᵀJ)⁻¹ σ²`` at the optimum are indicative only (the
     residuals are strongly correlated along the lap).
     """
     params = tuple(params)
+    feat = features or (lambda v: v)
+    target = np.asarray(feat(band.mean_mps), float)
+    if target.size < len(params):
+        raise ValueError(f"tune_to_mean: {target.size} features for {len(params)} parameters")
     cache: dict[tuple, np.ndarray] = {}
     solves = [0]
     last = [None]
 
-    def residual(x):
+    def speed(x):
         key = tuple(np.round(x, 12))
         if key in cache:
             return cache[key]
@@ -255,32 +268,33 @@ def tune_to_mean(vehicle: Vehicle, track: Track, band: SpeedBand, lap_length_m: 
         solves[0] += 1
         v = sim_speed_on_grid(apply_scales(vehicle, params, x), track, band.distance_m,
                               lap_length_m, settings)
-        r = v - band.mean_mps
-        cache[key] = r
-        last[0] = r
-        return r
+        cache[key] = v
+        last[0] = v
+        return v
+
+    def objective(x):
+        return np.asarray(feat(speed(x)), float) - target
 
     x0 = np.ones(len(params))
-    r0 = residual(x0)
-    sim_before = r0 + band.mean_mps
+    sim_before = speed(x0)
     n_par = len(params)
     # trf with 2-point differences: 1 + n_par solves per iteration
     max_nfev = max(1, (max_lap_solves - 1) // (n_par + 1))
-    sol = least_squares(residual, x0, bounds=([p.lower for p in params], [p.upper for p in params]),
+    sol = least_squares(objective, x0,
+                        bounds=([p.lower for p in params], [p.upper for p in params]),
                         diff_step=1e-3, x_scale=1.0, max_nfev=max_nfev, method="trf",
                         xtol=1e-4, ftol=1e-6)
     x = sol.x
     tuned = apply_scales(vehicle, params, x)
-    key = tuple(np.round(x, 12))
-    r1 = cache.get(key)
-    if r1 is None:
-        r1 = (sim_speed_on_grid(tuned, track, band.distance_m, lap_length_m, settings)
-              - band.mean_mps)
+    v1 = cache.get(tuple(np.round(x, 12)))
+    if v1 is None:
+        v1 = sim_speed_on_grid(tuned, track, band.distance_m, lap_length_m, settings)
         solves[0] += 1
-    dof = max(r1.size - n_par, 1)
+    r_obj = np.asarray(feat(v1), float) - target
+    dof = max(r_obj.size - n_par, 1)
     se: dict[str, float | None] = {}
     try:
-        cov = np.linalg.inv(sol.jac.T @ sol.jac) * float(r1 @ r1) / dof
+        cov = np.linalg.inv(sol.jac.T @ sol.jac) * float(r_obj @ r_obj) / dof
         se = {p.name: float(math.sqrt(max(cov[i, i], 0.0))) for i, p in enumerate(params)}
     except np.linalg.LinAlgError:
         se = {p.name: None for p in params}
@@ -291,9 +305,9 @@ def tune_to_mean(vehicle: Vehicle, track: Track, band: SpeedBand, lap_length_m: 
     return TuneResult(params=[p.name for p in params],
                       scales={p.name: float(xi) for p, xi in zip(params, x)},
                       values=fields(tuned), initial_values=fields(vehicle), vehicle=tuned,
-                      sim_before_mps=sim_before, sim_after_mps=r1 + band.mean_mps,
+                      sim_before_mps=sim_before, sim_after_mps=v1,
                       score_before=band_score(band, sim_before),
-                      score_after=band_score(band, r1 + band.mean_mps),
+                      score_after=band_score(band, v1),
                       lap_solves=solves[0], status=str(sol.message), scale_std_error=se)
 
 

@@ -21,6 +21,7 @@ points at the drive or the drag model.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from scipy.ndimage import uniform_filter1d
@@ -204,17 +205,29 @@ def plot_time_slip(lapset: LapSet, sims_mps: dict[str, np.ndarray], segments: li
     return fig
 
 
-def apex_speed_ratio(times: list[SegmentTimes], sim: str) -> dict:
-    """(v_apex,measured / v_apex,sim)² over the corners: median, quartiles, count. 1: the sim
-    corners as fast as the car at the apexes. In a grip-limited corner v² ∝ μ (the sim's
-    cornering limit moves one for one with a grip scale), so a ratio below 1 says the car
-    corners with less grip than the sim, whatever the driver does on entry and exit, which a
-    least-squares tuning on the whole lap absorbs too. The measured apex is the minimum of the
-    laps' mean resampled on the grid, a little above the true minimum: laps driven at grip × 0.95
-    give 0.974 against the sim at grip 1 (tests/reports/test_report.py)."""
-    r = np.array([(t.measured_extreme_speed_mps / t.sim_extreme_speed_mps[sim]) ** 2
-                  for t in times if t.segment.kind == "corner"
-                  and t.sim_extreme_speed_mps[sim] > 0])
+def apex_speeds(segments: list[Segment]) -> Callable[[np.ndarray], np.ndarray]:
+    """Feature for ``lap_band.tune_to_mean``: each corner's slowest speed [m/s] in a grid speed
+    profile, wherever in the corner it falls (the driver's apex need not be the sim's)."""
+    spans = [(s.i0, s.i1) for s in segments if s.kind == "corner"]
+
+    def apexes(speed_mps: np.ndarray) -> np.ndarray:
+        v = np.asarray(speed_mps, float)
+        return np.array([v[a:b].min() for a, b in spans])
+    return apexes
+
+
+def apex_speed_ratio(segments: list[Segment], measured_mps: np.ndarray,
+                     sim_mps: np.ndarray) -> dict:
+    """(v_apex,measured / v_apex,sim)² over the corners (each corner's slowest speed,
+    ``apex_speeds``): median, quartiles, count. 1: the sim corners as fast as the laps at the
+    apexes. In a grip-limited corner v² ∝ μ (the sim's cornering limit moves one for one with a
+    grip scale), so a ratio below 1 says the laps corner slower than the sim's grip allows,
+    whatever the driver does on entry and exit. Compare with a sim on the track rebuilt
+    without smoothing (``lap_band.track_from_laps(smooth_window_m=0)``): Savitzky–Golay over
+    3 m reads the apex curvature ~2.5 % high, and the ratio with it."""
+    apexes = apex_speeds(segments)
+    sim = apexes(sim_mps)
+    r = (apexes(measured_mps)[sim > 0] / sim[sim > 0]) ** 2
     if r.size == 0:
         return {"n": 0, "median": None, "q25": None, "q75": None}
     q25, med, q75 = np.percentile(r, [25, 50, 75])

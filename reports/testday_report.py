@@ -209,6 +209,8 @@ class BandOutcome:
     soc_used: float | None = None
     soc_logged: float | None = None
     soc_source: str = "vehicle"
+    segment_list: list = field(default_factory=list)  # lap_segments.Segment of the mean lap
+    tune_apexes: lap_band.TuneResult | None = None  # grip alone, tuned at the corners' apexes
 
     @property
     def sims_mps(self) -> dict[str, np.ndarray]:
@@ -217,9 +219,7 @@ class BandOutcome:
     @cached_property
     def segments(self) -> list[lap_segments.SegmentTimes]:
         """Time per corner and straight of the mean lap's curvature (``reports.lap_segments``)."""
-        segs = lap_segments.find_segments(self.band.distance_m,
-                                          self.lapset.curvature_1pm.mean(axis=0))
-        return lap_segments.segment_times(segs, self.lapset, self.sims_mps)
+        return lap_segments.segment_times(self.segment_list, self.lapset, self.sims_mps)
 
 
 def compute_band(inp: ReportInputs, calibrated: Vehicle) -> BandOutcome:
@@ -256,11 +256,18 @@ def compute_band(inp: ReportInputs, calibrated: Vehicle) -> BandOutcome:
     soc_used = vehicle.accumulator.initial_soc if vehicle.accumulator is not None else None
     tune = lap_band.tune_to_mean(vehicle, track, band, lapset.lap_length_m,
                                  max_lap_solves=inp.max_lap_solves)
-    return BandOutcome(band, lapset, tune, run, soc_used, soc_logged, source)
+    segs = lap_segments.find_segments(band.distance_m, lapset.curvature_1pm.mean(axis=0))
+    # on the track rebuilt without smoothing: Savitzky–Golay reads the apex κ ~2.5 % high
+    at_apexes = lap_band.tune_to_mean(
+        vehicle, lap_band.track_from_laps(lapset, smooth_window_m=0.0), band,
+        lapset.lap_length_m, params=(lap_band.GRIP_SCALE,),
+        max_lap_solves=inp.max_lap_solves, features=lap_segments.apex_speeds(segs)) \
+        if any(s.kind == "corner" for s in segs) else None
+    return BandOutcome(band, lapset, tune, run, soc_used, soc_logged, source, segs, at_apexes)
 
 
 def section_band(inp: ReportInputs, out: BandOutcome) -> tuple[str, dict]:
-    b, t, ls = out.band, out.tune, out.lapset
+    b, t, ls, tx = out.band, out.tune, out.lapset, out.tune_apexes
     fig = lap_band.plot_band(b, ls, t.sim_before_mps, t.sim_after_mps,
                              title=f"{out.run}: {b.n_laps} flying laps")
     mean_lap_s = float(np.mean(ls.lap_times_s))
@@ -270,11 +277,25 @@ def section_band(inp: ReportInputs, out: BandOutcome) -> tuple[str, dict]:
                     + [[name, 100 * s["inside_share"], s["rms_error_mps"], s["mean_error_mps"],
                         s["max_abs_error_mps"], s["lap_time_s"]]
                        for name, s in (("lap sim, calibrated, untuned", t.score_before),
-                                       ("lap sim, tuned to the mean lap", t.score_after))])
-    tuned = _table(["parameter", "scale", "std error (indicative)"],
-                   [[k, v, t.scale_std_error.get(k)] for k, v in t.scales.items()])
-    values = _table(["vehicle field", "calibrated", "tuned"],
-                    [[k, t.initial_values[k], t.values[k]] for k in t.values])
+                                       ("lap sim, tuned to the mean lap", t.score_after))
+                       + ((("lap sim, grip tuned at the apexes", tx.score_after),)
+                          if tx is not None else ())])
+    tuned = _table(["parameter", "scale, tuned to the mean lap", "std error (indicative)",
+                    "scale, grip tuned at the apexes", "std error (indicative)"],
+                   [[k, v, t.scale_std_error.get(k), tx.scales.get(k) if tx else None,
+                     tx.scale_std_error.get(k) if tx else None] for k, v in t.scales.items()])
+    values = _table(["vehicle field", "calibrated", "tuned to the mean lap",
+                     "grip tuned at the apexes"],
+                    [[k, t.initial_values[k], t.values[k],
+                      tx.values.get(k, t.initial_values[k]) if tx else None] for k in t.values])
+    n_corners = sum(s.kind == "corner" for s in out.segment_list)
+    extremes_text = ("<p>Grip tuned at the apexes: the grip scale alone (drag kept) fitted so "
+                     f"the sim's slowest speed in each of the {n_corners} corners matches the "
+                     "mean lap's, wherever in the corner each falls — where a driver who reaches "
+                     "the limit is at the car's grip, whatever they do on entry and exit. Where "
+                     "it differs from the whole-lap tuning, the whole-lap grip is absorbing the "
+                     "driver; the dashed line is the whole-lap tuning (the guide's).</p>"
+                     if tx is not None else "")
     laps = _table(["lap", "lap time [s]", "integrated length [m]"],
                   [[lp, lt, ll] for lp, lt, ll in zip(ls.laps, ls.lap_times_s, ls.lap_lengths_m)])
     limit = (f"{inp.band_software_limit_w / 1e3:g} kW software power limit"
@@ -289,7 +310,8 @@ def section_band(inp: ReportInputs, out: BandOutcome) -> tuple[str, dict]:
             f"({t.lap_solves} lap solves; {_e(t.status)})</p>")
     seg_body, seg_metrics = section_segments(out)
     body = (f"{_fig(fig, 'lap speed band')}{text}{scores}<h3>Tuned parameters</h3>{tuned}"
-            f"{values}{seg_body}<details><summary>Laps used</summary>{laps}</details>")
+            f"{values}{extremes_text}{seg_body}<details><summary>Laps used</summary>{laps}"
+            "</details>")
     metrics = {"run": out.run, "n_laps": b.n_laps, "k_sigma": b.k_sigma,
                "lap_length_m": ls.lap_length_m,
                "inside_share_before": t.score_before["inside_share"],
@@ -302,6 +324,12 @@ def section_band(inp: ReportInputs, out: BandOutcome) -> tuple[str, dict]:
                "sim_lap_time_s_after": t.score_after["lap_time_s"],
                "tuned_scales": t.scales, "tuned_values": t.values, "lap_solves": t.lap_solves,
                "segments": seg_metrics}
+    if tx is not None:
+        metrics["grip_at_apexes"] = {"tuned_scales": tx.scales, "tuned_values": tx.values,
+                                  "inside_share": tx.score_after["inside_share"],
+                                  "rms_error_mps": tx.score_after["rms_error_mps"],
+                                  "sim_lap_time_s": tx.score_after["lap_time_s"],
+                                  "lap_solves": tx.lap_solves}
     return body, metrics
 
 
@@ -327,7 +355,12 @@ def section_segments(out: BandOutcome) -> tuple[str, dict]:
                     "measured − tuned [s]", "measured − untuned [s]",
                     "apex / top speed measured [m/s]", "apex / top speed tuned [m/s]"], rows)
     worst = max(times, key=lambda t: t.loss_s("tuned"))
-    apex = {sim: lap_segments.apex_speed_ratio(times, sim) for sim in ("untuned", "tuned")}
+    tx = out.tune_apexes  # its sims run on the unsmoothed rebuild, where the apex κ is right
+    apex = ({"untuned": lap_segments.apex_speed_ratio(out.segment_list, out.band.mean_mps,
+                                                      tx.sim_before_mps),
+             "grip_at_apexes": lap_segments.apex_speed_ratio(out.segment_list, out.band.mean_mps,
+                                                             tx.sim_after_mps)}
+            if tx is not None else {})
     by_kind = {k: {sim: float(sum(t.loss_s(sim) for t in times if t.segment.kind == k))
                    for sim in ("untuned", "tuned")} for k in ("corner", "straight")}
     text = ("<p>Segments from the mean lap's curvature (corner: radius below 60 m, smoothed over "
@@ -339,13 +372,14 @@ def section_segments(out: BandOutcome) -> tuple[str, dict]:
             f"{_num(by_kind['straight']['tuned'], 3)} s ({_num(by_kind['straight']['untuned'], 3)}"
             f" s). Largest loss: {_e(worst.segment.name)}, {_num(worst.loss_s('tuned'), 3)} s. "
             "Table: <code>segments.csv</code>.</p>"
-            f"<p>Apex speeds, (measured / sim)² over {apex['untuned']['n']} corners (1: the "
-            "sim corners as fast as the car; in a grip-limited corner v² ∝ μ, so below 1 is "
-            "less grip than the sim's, whatever the driver does on entry and exit; the measured "
-            "apex can read up to ~2.5 % high from resampling): against the untuned sim median "
-            f"{_num(apex['untuned']['median'], 4)} (quartiles {_num(apex['untuned']['q25'], 4)}–"
-            f"{_num(apex['untuned']['q75'], 4)}), against the tuned sim "
-            f"{_num(apex['tuned']['median'], 4)}.</p>")
+            + (f"<p>Apex speeds, (measured / sim)² over {apex['untuned']['n']} corners (1: the "
+               "sim corners as fast as the laps; in a grip-limited corner v² ∝ μ, so below 1 is "
+               "slower through the apexes than the sim's grip allows, whatever the driver does "
+               "on entry and exit; sims on the track rebuilt without smoothing): against the "
+               f"untuned sim median {_num(apex['untuned']['median'], 4)} (quartiles "
+               f"{_num(apex['untuned']['q25'], 4)}–{_num(apex['untuned']['q75'], 4)}), against "
+               "the grip tuned at the apexes "
+               f"{_num(apex['grip_at_apexes']['median'], 4)}.</p>" if apex else ""))
     body = (f"<h3>Where the time goes</h3>{_fig(fig, 'time slip')}{text}"
             f"<details><summary>Segments ({len(times)})</summary>{table}</details>")
     metrics = {"n": len(times), "loss_s": by_kind, "apex_speed_ratio_sq": apex,

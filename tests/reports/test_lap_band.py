@@ -146,3 +146,38 @@ def test_two_parameter_tuning_respects_the_budget(design, track):
     assert res.lap_solves <= 12
     assert set(res.values) == {"mu_long", "mu_lat", "c_d"}
     assert res.score_after["rms_error_mps"] <= res.score_before["rms_error_mps"]
+
+
+def test_grip_tuned_at_the_apexes_sees_the_car_not_the_driver(design, track):
+    """Laps 4 % slower than the car everywhere except through each corner's slowest part (a
+    driver who reaches the limit only at the apex): the whole-lap tuning takes grip away to
+    match, the grip tuned at the apexes (``features=apex_speeds``) is the car's own."""
+    from reports.lap_band import LapSet
+    from reports.lap_segments import apex_speeds, find_segments
+    n = int(round(track.length_m / 0.5))
+    grid = np.arange(n) * (track.length_m / n)
+    v_car = sim_speed_on_grid(design, track, grid, track.length_m)
+    kappa = np.interp(grid, track.distance_m, track.curvature_1pm, period=track.length_m)
+    segs = find_segments(grid, kappa)
+    slow = np.full(n, 0.96)
+    for sg in segs:
+        if sg.kind == "corner":  # at the limit where within 5 % of the corner's slowest speed
+            part = v_car[sg.i0:sg.i1]
+            slow[sg.i0:sg.i1][part <= 1.05 * part.min()] = 1.0
+    rows = np.vstack([v_car * slow * f for f in (0.999, 1.0, 1.001)])
+    ls = LapSet(distance_m=grid, lap_length_m=track.length_m, speed_mps=rows,
+                curvature_1pm=np.tile(kappa, (3, 1)), laps=[1, 2, 3],
+                lap_times_s=[0.0] * 3, lap_lengths_m=[track.length_m] * 3)
+    b = speed_band(ls)
+    whole = tune_to_mean(design, track, b, ls.lap_length_m, params=(GRIP_SCALE,),
+                         max_lap_solves=30)
+    apexes = apex_speeds(segs)
+    at_apexes = tune_to_mean(design, track, b, ls.lap_length_m, params=(GRIP_SCALE,),
+                             max_lap_solves=30, features=apexes)
+    assert apexes(v_car).size == sum(sg.kind == "corner" for sg in segs) > 10
+    assert at_apexes.scales["grip_scale"] == pytest.approx(1.0, abs=0.005)
+    assert whole.scales["grip_scale"] < 0.97
+    assert at_apexes.score_after["lap_time_s"] < whole.score_after["lap_time_s"]
+    with pytest.raises(ValueError, match="0 features for 1 parameters"):
+        tune_to_mean(design, track, b, ls.lap_length_m, params=(GRIP_SCALE,),
+                     features=lambda v: v[:0])

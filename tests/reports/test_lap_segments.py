@@ -95,10 +95,10 @@ def test_segment_times_sum_to_the_lap_and_locate_a_loss():
     same = segment_times(segs, _lapset(d, [v, v], k), {"tuned": v})
     assert max(abs(t.loss_s("tuned")) for t in same) < 1e-12
     # apex speeds squared against the sim: 0.81 in C2, 1 in the two other corners
-    apex = apex_speed_ratio(times, "tuned")
+    apex = apex_speed_ratio(segs, laps_slow.speed_mps.mean(axis=0), v)
     assert apex["n"] == 3 and apex["median"] == pytest.approx(1.0)
     assert apex["q25"] == pytest.approx(0.5 * (0.81 + 1.0))
-    assert apex_speed_ratio([t for t in times if t.segment.kind == "straight"], "tuned")["n"] == 0
+    assert apex_speed_ratio([sg for sg in segs if sg.kind == "straight"], v, v)["n"] == 0
     row = times[3].row()
     assert row["segment"] == "C2" and row["loss_vs_tuned_s"] == pytest.approx(loss["C2"])
 

@@ -111,8 +111,9 @@ def built(tmp_path_factory, design, weak, track):
     return root, paths, metrics
 
 
-def test_report_files_and_metrics(built):
+def test_report_files_and_metrics(built, weak):
     root, paths, metrics = built
+    weak_mu_lat = weak.mu_lat
     out = paths["out_root"] / DAY
     assert metrics["missing"] == {}
     m = json.loads((out / "metrics.json").read_text())
@@ -125,6 +126,12 @@ def test_report_files_and_metrics(built):
     assert abs(band["sim_lap_time_s_after"] - band["mean_lap_time_s"]) < abs(
         band["sim_lap_time_s_before"] - band["mean_lap_time_s"])
     assert band["tuned_scales"]["grip_scale"] == pytest.approx(TRUE_GRIP, abs=0.03)
+    # laps driven at grip × TRUE_GRIP with no driver effect: the grip tuned at the apexes (on
+    # the unsmoothed rebuild) finds it too, and drag is kept
+    ext = band["grip_at_apexes"]
+    assert ext["tuned_scales"] == {"grip_scale": pytest.approx(TRUE_GRIP, abs=0.005)}
+    assert ext["tuned_values"]["mu_lat"] == pytest.approx(weak_mu_lat * ext["tuned_scales"]["grip_scale"])
+    assert ext["rms_error_mps"] < band["rms_error_mps_before"]
     assert m["fits"]["rear.motor.kt_nm_per_a"]["value"] == pytest.approx(0.175)
     assert m["lost_torque"]["rear_shaft"]["lost_pct"] > 30
     assert m["ingest"]["problems"] == {"warning": 1}
@@ -170,12 +177,14 @@ def test_segments_csv_and_metrics(built):
     assert m["n"] == len(seg)
     assert m["loss_s"]["corner"]["tuned"] == pytest.approx(corners.loss_vs_tuned_s.sum(), abs=1e-3)
     assert m["largest_loss"]["segment"] == seg.segment[seg.loss_vs_tuned_s.idxmax()]
-    # the laps were driven with grip × TRUE_GRIP (0.95): the apex speeds see the lower grip
-    # (v² ∝ μ), to within the ~2.5 % the 50 Hz sampling and the rebuilt track's smoothing add
+    # the laps were driven with grip × TRUE_GRIP (0.95): against the untuned sim (grip 1) on
+    # the unsmoothed rebuild the apex speeds say so (v² ∝ μ), against the grip tuned at the
+    # apexes they agree
     apex = m["apex_speed_ratio_sq"]["untuned"]
     assert apex["n"] == len(corners)
-    assert TRUE_GRIP - 0.005 < apex["median"] < TRUE_GRIP + 0.03 < 0.99
+    assert apex["median"] == pytest.approx(TRUE_GRIP, abs=0.01)
     assert apex["q25"] <= apex["median"] <= apex["q75"]
+    assert m["apex_speed_ratio_sq"]["grip_at_apexes"]["median"] == pytest.approx(1.0, abs=0.01)
     doc = (paths["out_root"] / DAY / "index.html").read_text()
     assert "Where the time goes" in doc and "time slip" in doc
 
