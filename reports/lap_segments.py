@@ -44,7 +44,7 @@ class Segment:
 
     @property
     def name(self) -> str:
-        return f"{self.kind[0].upper()}{self.index}" if self.kind == "corner" else f"S{self.index}"
+        return f"{'C' if self.kind == 'corner' else 'S'}{self.index}"
 
 
 def find_segments(distance_m: np.ndarray, curvature_1pm: np.ndarray, *,
@@ -74,7 +74,7 @@ def find_segments(distance_m: np.ndarray, curvature_1pm: np.ndarray, *,
         j = short[0]
         a, b, _ = runs[j]
         if j == 0:
-            na, nb, nl = runs[1]
+            _, nb, nl = runs[1]
             runs[0:2] = [(a, nb, nl)]
         else:
             pa, pb, pl = runs[j - 1]
