@@ -52,6 +52,7 @@ stages:
         - data/processed/${key}
         - calibration
         - pipelines/calibrate.py
+        - pipelines/json_safe.py
         - conf/calibrate.yaml
         - conf/vehicle/wr217e.yaml
         - conf/vehicle/${item.vehicle}.yaml
@@ -75,6 +76,7 @@ stages:
         - data/tracks
         - pipelines/sim.py
         - pipelines/simulate.py
+        - pipelines/json_safe.py
         - reports/accel_plots.py
         - reports/lap_plots.py
         - reports/reality.py      # the metrics whose uncertainty is propagated
@@ -98,6 +100,7 @@ stages:
         - reports/lap_segments.py
         - reports/testday_report.py
         - pipelines/report.py
+        - pipelines/json_safe.py
         - models
       outs:
         - reports/${key}/index.html

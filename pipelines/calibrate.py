@@ -20,7 +20,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 from omegaconf import DictConfig, OmegaConf  # noqa: E402
 
@@ -30,6 +29,7 @@ from calibration.runs import DynoRun, TrackVehicle  # noqa: E402
 from models.params import Vehicle, replace_paths, vehicle_to_dict  # noqa: E402
 from pipelines.config import CONF_DIR, load_vehicle  # noqa: E402
 from pipelines.ingest.store import load_run, read_metadata  # noqa: E402
+from pipelines.json_safe import json_safe  # noqa: E402
 
 log = logging.getLogger("lapcal.calibrate")
 
@@ -95,24 +95,6 @@ def calibration_inputs(processed_root: Path, testday: str, design: Vehicle) -> t
     return inputs, hashes
 
 
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        return float(x) if np.isfinite(x) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (str, int, bool)) or x is None:
-        return x
-    return str(x)
-
-
 def keep_design_back_emf(design: Vehicle, overrides: dict, fit_records: dict) -> None:
     """An axle whose back-EMF fit is not applied keeps the design's back-EMF line (ke and its
     resistance) explicitly: the simulator defaults ke to Kt and the line's resistance to the phase
@@ -157,7 +139,7 @@ def run_calibration(testday: str, design_name: str | None, processed_root: Path,
             except Exception as exc:  # a diagnostic plot must never lose the fit itself
                 log.warning("no diagnostic plot for %s: %s", key, exc)
     overrides = dict(report.update.overrides)
-    fit_records = _jsonable(report.update.provenance)
+    fit_records = json_safe(report.update.provenance)
     keep_design_back_emf(design, overrides, fit_records)
     calibrated = replace_paths(design, {**overrides, "name": f"{root_design(design).name}"
                                         f"_calibrated_{testday}"})
@@ -172,12 +154,12 @@ def run_calibration(testday: str, design_name: str | None, processed_root: Path,
     with open(conf_dir / f"{testday}.yaml", "w", encoding="utf-8") as fh:
         fh.write(f"# Calibrated from test day {testday!r} by lapcal-calibrate; regenerate, do not "
                  "edit.\n")
-        yaml.safe_dump(_jsonable(doc), fh, sort_keys=False)
+        yaml.safe_dump(json_safe(doc), fh, sort_keys=False)
     summary = {
         "test_day": testday, "design_vehicle": design_name,
-        "overrides": _jsonable(overrides),
+        "overrides": json_safe(overrides),
         "fits": fit_records,
-        "comparisons": {k: _jsonable(getattr(v, "__dict__", str(v)))
+        "comparisons": {k: json_safe(getattr(v, "__dict__", str(v)))
                         for k, v in report.comparisons.items()},
         "data_sha256": hashes,
     }

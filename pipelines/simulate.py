@@ -22,6 +22,7 @@ from pathlib import Path
 import yaml
 
 from pipelines.config import CONF_DIR, compose_config
+from pipelines.json_safe import json_safe
 from pipelines.sim import run_event
 
 EVENTS = ("accel", "autocross", "endurance")
@@ -176,16 +177,8 @@ def simulate_testday(testday: str, out_root: Path, events=EVENTS, conf_dir: Path
     if uncertainty:
         u = propagate_fit_uncertainty(testday, tuple(events), conf_dir, cfgs=cfgs["calibrated"])
         (out_root / testday / "sim" / "calibrated" / "uncertainty.json").write_text(
-            json.dumps(_finite(u.as_dict()), indent=2))
+            json.dumps(json_safe(u.as_dict()), indent=2))
     return results
-
-
-def _finite(obj):
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_finite(v) for v in obj]
-    return None if isinstance(obj, float) and obj != obj else obj
 
 
 def main(argv: list[str] | None = None) -> int:

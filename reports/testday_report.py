@@ -19,7 +19,6 @@ from __future__ import annotations
 import datetime as dt
 import json
 import logging
-import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -30,6 +29,7 @@ import pandas as pd
 from models.params import Vehicle, replace_path, replace_paths, vehicle_from_config
 from pipelines.ingest.store import load_run, read_metadata
 from pipelines.ingest.testday import ID_RE
+from pipelines.json_safe import json_safe
 from reports import lap_band, lap_segments, lost_torque, reality
 from reports.html import (e as _e, fig as _fig, img_bytes as _img_bytes, missing as _missing,
                           num as _num, table as _table)
@@ -576,7 +576,7 @@ def build_report(testday: str, *, processed_root, catalog_path, calibrated_root,
            f"<h1>lapcal test-day report: {_e(testday)}</h1><p>Generated {_e(generated)}.</p>"
            f"<ol>{toc}</ol>{body}</body></html>")
     (out_dir / "index.html").write_text(doc, encoding="utf-8")
-    (out_dir / "metrics.json").write_text(json.dumps(_finite(metrics), indent=2, sort_keys=True),
+    (out_dir / "metrics.json").write_text(json.dumps(json_safe(metrics), indent=2, sort_keys=True),
                                           encoding="utf-8")
     metrics["paths"] = {"html": str(out_dir / "index.html"),
                         "metrics": str(out_dir / "metrics.json"),
@@ -584,16 +584,3 @@ def build_report(testday: str, *, processed_root, catalog_path, calibrated_root,
     return metrics
 
 
-def _finite(obj):
-    """JSON-safe copy: NaN/inf become None, numpy scalars plain numbers."""
-    if isinstance(obj, dict):
-        return {str(k): _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(float(obj)) else None
-    return obj
