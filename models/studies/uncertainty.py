@@ -5,8 +5,10 @@ First order (delta method) with central differences: for each parameter p with s
 
     c_p = (m(p + σ_p) − m(p − σ_p)) / 2,        σ_m = sqrt(Σ_p c_p²)
 
-(the fits are taken as independent: they come from different runs or channels; the few pairs fitted
-together, R with I0 and ke with R_v, are small terms). ``c_p`` is the contribution of p in the
+(the fits are taken as independent: most come from different runs or channels; the correlation
+of the few fitted together, R with I0 and η_inv, ke with R_v, is not carried — the motor-loss
+fit's own covariance disagrees with a Monte Carlo over noise seeds, so it would not be better).
+``c_p`` is the contribution of p in the
 metric's unit, signed, so the table says which fit dominates an event's uncertainty. Where
 p ± σ_p leaves the parameter's valid range the one-sided difference is used (``one_sided``).
 2·n_params evaluations.
