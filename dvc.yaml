@@ -87,6 +87,8 @@ stages:
         - reports/accel_plots.py
         - reports/lap_plots.py
         - reports/reality.py      # the metrics whose uncertainty is propagated
+        - reports/points_row.py   # the points scored in every propagation run
+        - conf/competition
       outs:
         - outputs/${key}/sim
 
@@ -102,6 +104,8 @@ stages:
         - outputs/${key}/sim
         - conf/event
         - reports/reality.py
+        - reports/points_row.py
+        - conf/competition
         - reports/lost_torque.py
         - reports/lap_band.py
         - reports/lap_energy.py

@@ -26,6 +26,7 @@ calibration:
 # `-S simulate.vehicle.mass_kg=290`): Hydra overrides of conf/sim.yaml for both the design and the
 # calibrated vehicle (pipelines/simulate.py: sim_overrides); null = the config's own value.
 simulate:
+  competition: fsae_michigan  # conf/competition/<name>: the reality table's points rows
   model: null              # point_mass | bicycle | two_track
   ds_m: null               # lap events' distance grid [m]
   accel:

@@ -5,7 +5,8 @@
 
 ``--params``: the ``simulate`` section of a DVC params file (what ``dvc exp run -S`` edits) turns
 into Hydra overrides of ``conf/sim.yaml`` for both vehicles (``sim_overrides``); null = the config's
-own value.
+own value. ``simulate.competition`` (conf/competition/<name>, default fsae_michigan) is the
+competition both cars are scored for (``reports.points_row``; ``sim/points.json``).
 
 Writes ``<out>/<testday>/sim/<design|calibrated>/<event>/`` (summary.json, trace.parquet, plots),
 the inputs of the report's reality-vs-expectation table, and
@@ -26,10 +27,12 @@ from models.json_safe import json_safe
 from models.params import vehicle_from_config
 from pipelines.config import CONF_DIR, compose_config
 from pipelines.sim import run_event, simulate_event
+from reports import points_row
 
 EVENTS = ("accel", "autocross", "endurance")
 log = logging.getLogger("lapcal.simulate")
 _TOP_KNOBS = ("model", "ds_m")  # conf/sim.yaml keys, one value for every event
+_POINTS_KNOB = "competition"  # conf/competition/<name>: the points rows' scoring, no Hydra override
 _EVENT_KNOBS = {"accel": ("dt_s", "distance_m"), "skidpad": ("track",),
                 "autocross": ("track", "laps"),
                 "endurance": ("track", "distance_km", "laps", "software_limit_w")}
@@ -63,6 +66,8 @@ def sim_overrides(section: dict | None, event: str, source: str = "params.yaml")
         if key in _TOP_KNOBS:
             if value is not None:
                 out.append(f"{key}={value}")
+        elif key == _POINTS_KNOB:
+            continue
         elif key in _EVENT_KNOBS:
             if value is None:
                 continue
@@ -86,7 +91,7 @@ def sim_overrides(section: dict | None, event: str, source: str = "params.yaml")
                     if v is not None]
         else:
             raise ValueError(f"{source}: simulate.{key}: unknown knob, expected one of "
-                             f"{list(_TOP_KNOBS) + list(_EVENT_KNOBS) + ['vehicle']}")
+                             f"{list(_TOP_KNOBS) + list(_EVENT_KNOBS) + ['vehicle', _POINTS_KNOB]}")
     return out
 
 
@@ -128,16 +133,20 @@ def fit_sigmas(testday: str, conf_dir: Path = CONF_DIR, max_depth: int = 20) -> 
 def propagate_fit_uncertainty(testday: str, events=EVENTS, conf_dir: Path = CONF_DIR,
                               knobs: dict | None = None, knobs_source: str = "params.yaml",
                               vehicle_name: str | None = None,
-                              sigmas: dict[str, float] | None = None, cfgs: dict | None = None):
+                              sigmas: dict[str, float] | None = None, cfgs: dict | None = None,
+                              competition=None):
     """σ of the reality table's metrics for the calibrated car (``vehicle_name``, default
     ``calibrated/<testday>``) from its fits' standard errors (``sigmas``, default
     ``fit_sigmas``; fits that are not one numeric vehicle field are left out) by
     ``models.studies.uncertainty.propagate``; the finish-limit search is not repeated).
-    ``cfgs``: the events' composed configs when the caller has them ({event: cfg})."""
+    ``cfgs``: the events' composed configs when the caller has them ({event: cfg}).
+    ``competition`` (``models.studies.points.Competition``): the points of every evaluation
+    too (``reports.points_row.points_metrics``), so the points rows' σ come from the same runs."""
     from models.params import vehicle_from_config
     from models.studies.parameters import get_param
     from models.studies.uncertainty import propagate
     from pipelines.sim import simulate_event
+    from reports.points_row import points_metrics
     from reports.reality import METRICS
 
     name = vehicle_name or f"calibrated/{testday}"
@@ -156,7 +165,10 @@ def propagate_fit_uncertainty(testday: str, events=EVENTS, conf_dir: Path = CONF
 
     def evaluate(v):
         summaries = {ev: simulate_event(cfg, v, finish=False)[1] for ev, cfg in cfgs.items()}
-        return {m.key: m.get(summaries[m.event]) for m in METRICS if m.event in summaries}
+        out = {m.key: m.get(summaries[m.event]) for m in METRICS if m.event in summaries}
+        if competition is not None:
+            out.update(points_metrics(summaries, competition))
+        return out
 
     return propagate(vehicle, sigmas, evaluate)
 
@@ -164,14 +176,18 @@ def propagate_fit_uncertainty(testday: str, events=EVENTS, conf_dir: Path = CONF
 def simulate_testday(testday: str, out_root: Path, events=EVENTS, conf_dir: Path = CONF_DIR,
                      knobs: dict | None = None, knobs_source: str = "params.yaml",
                      uncertainty: bool = True) -> dict:
-    """Run every event for both vehicles, with the ``knobs`` of ``sim_overrides``, and (unless
-    ``uncertainty`` is False) the calibrated car's metrics' σ from its fits into
+    """Run every event for both vehicles, with the ``knobs`` of ``sim_overrides``, score both
+    cars' points for ``knobs["competition"]`` (default fsae_michigan) into
+    ``<out>/<day>/sim/points.json``, and (unless ``uncertainty`` is False) the calibrated car's
+    metrics' σ (points included) from its fits into
     ``<out>/<day>/sim/calibrated/uncertainty.json``; returns {kind: {event: summary}}."""
     cal_path = conf_dir / "vehicle" / "calibrated" / f"{testday}.yaml"
     if not cal_path.is_file():
         raise FileNotFoundError(f"{cal_path}: no calibrated vehicle (run the calibrate stage first)")
     prov = (yaml.safe_load(cal_path.read_text(encoding="utf-8")) or {}).get("provenance") or {}
     vehicles = {"design": prov.get("design_vehicle", "wr217e"), "calibrated": f"calibrated/{testday}"}
+    comp_name = (knobs or {}).get(_POINTS_KNOB) or points_row.DEFAULT_COMPETITION
+    competition = points_row.resolve_competition(comp_name, conf_dir)  # a bad name fails first
     results: dict = {}
     cfgs: dict = {}
     for kind, name in vehicles.items():
@@ -184,8 +200,11 @@ def simulate_testday(testday: str, out_root: Path, events=EVENTS, conf_dir: Path
             summary.pop("vehicle_params", None)
             results.setdefault(kind, {})[event] = summary
     (out_root / testday / "sim" / "summaries.json").write_text(json.dumps(results, indent=2))
+    points_row.write_points(out_root / testday / "sim" / points_row.POINTS_FILE, comp_name,
+                            competition, results)
     if uncertainty:
-        u = propagate_fit_uncertainty(testday, tuple(events), conf_dir, cfgs=cfgs["calibrated"])
+        u = propagate_fit_uncertainty(testday, tuple(events), conf_dir, cfgs=cfgs["calibrated"],
+                                      competition=competition)
         (out_root / testday / "sim" / "calibrated" / "uncertainty.json").write_text(
             json.dumps(json_safe(u.as_dict()), indent=2))
     return results

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from models.params import Vehicle
-from reports import lap_band, lap_energy, lap_segments, lost_torque, reality
+from reports import lap_band, lap_energy, lap_segments, lost_torque, points_row, reality
 from reports.html import e as _e
 from reports.html import fig as _fig
 from reports.html import img_bytes as _img_bytes
@@ -64,7 +64,8 @@ def section_reality(inp: ReportInputs, summaries: dict) -> tuple[str, dict]:
                 "car: the expectation column is that car, so the table shows what changed since "
                 "that day (reports/trend/ has every day's estimates side by side)."
                 "</p>")
-    body = (f"{base}{tab}<h3>Effects on the vehicle</h3><ul>{effects}</ul>{note}"
+    points_html, points = points_row.points_section(inp.sim_root, inp.testday, summaries, unc)
+    body = (f"{base}{tab}{points_html}<h3>Effects on the vehicle</h3><ul>{effects}</ul>{note}"
             "<p>Δ = calibrated − design; Δ % relative to design. Peak tire torque is "
             "F<sub>x</sub>·r<sub>tire</sub>, the largest of the four tires. ± 1σ: the "
             "calibrated car's result moved by each applied fit's standard error (first order, "
@@ -73,6 +74,7 @@ def section_reality(inp: ReportInputs, summaries: dict) -> tuple[str, dict]:
             + ("" if unc else ": not written for this day") + ").</p>")
     metrics = {r.key: {"design": r.design, "calibrated": r.calibrated, "delta": r.delta,
                        "delta_pct": r.delta_pct, "calibrated_std": sigma(r)} for r in rows}
+    metrics["points"] = points
     return body, metrics
 
 
