@@ -30,10 +30,11 @@ from typing import Any
 
 from models.parameter_sets import CONF_DIR
 from models.studies.points import Competition, event_points, load_competition
+from reports.html import e, missing, table
 
 DEFAULT_COMPETITION = "fsae_michigan"
 EVENTS = ("accel", "skidpad", "autocross", "endurance", "efficiency")
-KEYS = {ev: f"points_{ev}" for ev in (*EVENTS, "total")}
+KEYS = {ev: f"points_{ev}" for ev in (*EVENTS, "total", "total_at_finish_limit")}
 """uncertainty.json / metrics names of each event's points."""
 POINTS_FILE = "points.json"
 _NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}$")
@@ -170,7 +171,51 @@ def points_rows(summaries: dict[str, dict[str, dict[str, Any]]], competition: Co
                         row.design_status, row.calibrated_status, None,
                         "the two cars were scored on different events: no delta")
     rows.append(row)
+    at_limit = _at_finish_limit(cars, pts, competition)
+    if at_limit is not None:
+        rows.append(at_limit)
     return rows
+
+
+def _finished_at_limit(summary: dict[str, Any]) -> dict[str, Any] | None:
+    """A DNF endurance summary's finish-limit run (``finish_limit``, status found) as an
+    endurance summary that finishes: its time and energy at the highest limit the pack lasts."""
+    fl = summary.get("finish_limit") or {}
+    if not pack_runs_out(summary) or fl.get("status") != "found" \
+            or fl.get("time_s") is None or fl.get("energy_terminal_wh") is None:
+        return None
+    return {"time_s": fl["time_s"], "energy_terminal_wh": fl["energy_terminal_wh"],
+            "min_soc_distance_m": None, "limit_w": fl.get("limit_w")}
+
+
+def _at_finish_limit(cars: dict[str, dict[str, Any]], pts: dict[str, dict[str, float]],
+                     competition: Competition) -> PointsRow | None:
+    """The total with a car that does not finish the endurance driving it instead at the
+    highest software limit its pack lasts at (the endurance summary's ``finish_limit``); None
+    when no car needs it. No σ: the propagation does not repeat the finish-limit search."""
+    vals: dict[str, float | None] = {}
+    st: dict[str, str] = {}
+    used = False
+    for kind, evs in cars.items():
+        fin = _finished_at_limit(evs["endurance"]) if "endurance" in evs else None
+        if fin is None:
+            vals[kind] = pts[kind].get("total") if pts[kind] else None
+            st[kind] = "as simulated" if pts[kind] else "not simulated"
+            continue
+        used = True
+        vals[kind] = car_points({**evs, "endurance": fin}, competition)["total"]
+        st[kind] = (f"endurance at {float(fin['limit_w']) / 1e3:.2f} kW, the highest limit its "
+                    f"pack lasts at ({float(fin['time_s']):.1f} s, "
+                    f"{float(fin['energy_terminal_wh']) / 1e3:.3f} kWh)")
+    if not used:
+        return None
+    d, c = vals["design"], vals["calibrated"]
+    return PointsRow("total_at_finish_limit", "Total if a car that does not finish drives the "
+                     "endurance at its finish limit", d, c,
+                     c - d if d is not None and c is not None else None, None, None,
+                     st["design"], st["calibrated"], None,
+                     "σ not propagated: the finish-limit search is not repeated in the "
+                     "propagation runs")
 
 
 def _row(ev: str, label: str, vals: dict, st: dict, uncertainty: dict, note: str = ""
@@ -215,10 +260,6 @@ def points_section(sim_root: Path | str, testday: str, summaries: dict,
     """The reality section's points table (HTML) and its ``metrics.json`` record, for the
     competition the simulate stage scored (``points.json``; ``DEFAULT_COMPETITION`` when the
     day has none, e.g. the design car simulated by the report)."""
-    from reports.html import e, table
-
-    from reports.html import missing
-
     chosen = load_points_choice(sim_root, testday)
     name = chosen or DEFAULT_COMPETITION
     try:

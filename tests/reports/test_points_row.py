@@ -110,6 +110,18 @@ def test_a_calibrated_car_that_does_not_finish_scores_the_dnf_rule():
     # the same car finishing gets points: the 0 is the DNF, not its time
     fin = points_row.car_points({"endurance": _endurance(1320.0, 7.6)}, comp)
     assert fin["endurance"] > 25.0
+    assert "total_at_finish_limit" not in rows  # no finish limit searched: no such row
+    # with the finish-limit search (pipelines.sim): the total at the highest limit it lasts at
+    sums["calibrated"]["endurance"]["finish_limit"] = {
+        "status": "found", "limit_w": 33_700.0, "time_s": 1380.0, "energy_terminal_wh": 6200.0}
+    rows = {r.event: r for r in points_row.points_rows(sums, comp)}
+    lim = rows["total_at_finish_limit"]
+    want = event_points({"endurance": {"time_s": 1380.0, "energy_terminal_wh": 6200.0}}, comp)
+    assert want["endurance"] > 25.0 and lim.calibrated == pytest.approx(want["total"])
+    assert lim.design == pytest.approx(rows["total"].design)
+    assert lim.delta == pytest.approx(lim.calibrated - lim.design) and lim.delta_std is None
+    assert lim.calibrated_status.startswith("endurance at 33.70 kW")
+    assert rows["total"].calibrated == 0.0  # the table's own total stays the DNF
     failed = points_row.points_rows(
         {"design": sums["design"], "calibrated": {"endurance": _endurance(
             None, None, failed="covered only 10 km")}}, comp)
