@@ -20,6 +20,9 @@ from models.studies.finish_limit import describe as describe_finish_limit
 
 KINDS = ("design", "calibrated")
 EVENTS = ("accel", "autocross", "endurance")
+SCORED_EVENTS = ("skidpad",)
+"""Events the table has no metric row for but the points rows score when simulated
+(``reports.points_row``; ``python -m pipelines.simulate --events ... skidpad``)."""
 
 
 @dataclass(frozen=True)
@@ -99,7 +102,7 @@ def load_summaries(sim_root: Path | str, testday: str) -> dict[str, dict[str, di
     """{kind: {event: summary}} for the summaries that exist (missing ones are left out)."""
     out: dict[str, dict[str, dict]] = {}
     for kind in KINDS:
-        for event in EVENTS:
+        for event in EVENTS + SCORED_EVENTS:
             p = summary_path(sim_root, testday, kind, event)
             if p.is_file():
                 out.setdefault(kind, {})[event] = json.loads(p.read_text(encoding="utf-8"))

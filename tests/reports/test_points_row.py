@@ -183,3 +183,22 @@ def test_scoring_inputs_map_the_stage_summary():
         "energy_terminal_wh"] is None
     assert not math.isnan(points_row.car_points({"accel": {"time_s": 4.0}},
                                                 load_competition(MICHIGAN))["accel"])
+
+
+def test_a_simulated_skidpad_is_loaded_and_scored(tmp_path, design, weak, track):
+    """``--events ... skidpad``: the summaries load it and the row scores it (D.10.4's
+    squared ratio), though the metric table has no skidpad row."""
+    write_summaries(tmp_path, DAY, {"design": design, "calibrated": weak}, track,
+                    events=("accel",))
+    for kind, t in (("design", 4.7), ("calibrated", 5.2)):
+        d = tmp_path / DAY / "sim" / kind / "skidpad"
+        d.mkdir(parents=True)
+        (d / "summary.json").write_text(json.dumps({"event": "skidpad", "time_s": t,
+                                                    "min_soc_distance_m": None}))
+    sums = load_summaries(tmp_path, DAY)
+    assert set(sums["design"]) == {"accel", "skidpad"}
+    sk = {r.event: r for r in points_row.points_rows(sums, load_competition(MICHIGAN))}["skidpad"]
+    assert sk.design == pytest.approx(75.0)  # faster than the 4.90 s reference: its own best
+    # each car against the field's reference, not against the other car
+    assert sk.calibrated == pytest.approx(71.5 * ((1.25 * 4.90 / 5.2) ** 2 - 1)
+                                          / (1.25 ** 2 - 1) + 3.5)
