@@ -202,3 +202,29 @@ def test_a_simulated_skidpad_is_loaded_and_scored(tmp_path, design, weak, track)
     # each car against the field's reference, not against the other car
     assert sk.calibrated == pytest.approx(71.5 * ((1.25 * 4.90 / 5.2) ** 2 - 1)
                                           / (1.25 ** 2 - 1) + 3.5)
+
+
+def test_the_reality_section_carries_the_points_rows(sim_root, tmp_path):
+    """section_reality renders the points table and puts its record in metrics.json, with the
+    σ of the simulate stage's uncertainty.json."""
+    from reports.testday_inputs import ReportInputs
+    from reports.testday_sections import section_reality
+
+    unc = {"metrics": {"points_accel": {"value": 1.0, "std": 1.5,
+                                        "contributions": {"rear.motor.kt_nm_per_a": 1.5}}}}
+    cal = sim_root / DAY / "sim" / "calibrated" / "uncertainty.json"
+    cal.write_text(json.dumps(unc))
+    try:
+        inp = ReportInputs(DAY, tmp_path, tmp_path / "c.duckdb", tmp_path, sim_root, tmp_path)
+        body, metrics = section_reality(inp, load_summaries(sim_root, DAY))
+    finally:
+        cal.unlink()
+    rows = metrics["points"]["rows"]
+    assert metrics["points"]["competition"] == "fsae_michigan"
+    assert rows["accel"]["delta_std"] == 1.5 and rows["accel"]["interval"] == pytest.approx(
+        [rows["accel"]["delta"] - 1.5, rows["accel"]["delta"] + 1.5])
+    assert rows["autocross"]["delta_std"] is None  # not in this uncertainty.json
+    assert rows["skidpad"]["design"] is None
+    assert "<h3>Points: fsae_michigan" in body and "Skidpad points" in body
+    assert "rear.motor.kt_nm_per_a" in body
+    json.dumps(metrics)
