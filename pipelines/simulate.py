@@ -251,6 +251,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{kind:10s} {ev:10s} time {s['time_s']:9.3f} s  peak elec "
                   f"{s.get('peak_elec_power_kw') or 0:6.1f} kW  energy "
                   f"{s.get('energy_terminal_kwh') or 0:6.3f} kWh")
+    pts = json.loads((a.out / a.testday / "sim" / points_row.POINTS_FILE).read_text())
+    print(f"points ({pts['competition']}): " + ", ".join(
+        f"{kind} {pts[kind]['total']:.1f}" for kind in res if kind in pts))
     return 0
 
 

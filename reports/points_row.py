@@ -141,7 +141,7 @@ def _dnf_text(summary: dict[str, Any], event: str) -> str:
         where = float(summary["min_soc_distance_m"])
         of = summary.get("distance_m")
         dist = f" of {float(of):,.0f} m" if of is not None else ""
-        return (f"DNF (pack below min_soc at {where:,.0f} m{dist} of the {event}): {_DNF_RULE}")
+        return f"DNF ({event}: pack below min_soc at {where:,.0f} m{dist}): {_DNF_RULE}"
     return ""
 
 

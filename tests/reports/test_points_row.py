@@ -103,7 +103,7 @@ def test_a_calibrated_car_that_does_not_finish_scores_the_dnf_rule():
     t_max = 1.45 * 1300.0 / 1.0  # the design car is faster than T_min 1350 s: its own best
     assert e.design == pytest.approx(250.0 * (t_max / 1300.0 - 1) / 0.45 + 25.0)
     assert e.calibrated == 0.0 and e.delta == pytest.approx(-e.design)
-    assert e.calibrated_status.startswith("DNF (pack below min_soc at 19,400 m of 22,000 m")
+    assert e.calibrated_status.startswith("DNF (endurance: pack below min_soc at 19,400 m of 22,000 m")
     assert "a DNF scores 0" in e.calibrated_status and e.design_status == "scored"
     assert rows["efficiency"].calibrated == 0.0
     assert rows["efficiency"].calibrated_status.startswith("DNF")
@@ -228,3 +228,29 @@ def test_the_reality_section_carries_the_points_rows(sim_root, tmp_path):
     assert "<h3>Points: fsae_michigan" in body and "Skidpad points" in body
     assert "rear.motor.kt_nm_per_a" in body
     json.dumps(metrics)
+
+
+def test_a_simulated_pack_that_runs_out_is_a_dnf(tmp_path, design, weak, track):
+    """The lap solver's own "pack runs out" (a small pack over 3 endurance laps) reaches the
+    row as points.py's DNF; the same car with the design pack finishes and scores."""
+    from models.params import replace_paths
+
+    small = replace_paths(weak, {"name": "small_pack", "accumulator.cell_capacity_ah": 0.2})
+    write_summaries(tmp_path, DAY, {"design": design, "calibrated": small}, track,
+                    events=("endurance",))
+    sums = load_summaries(tmp_path, DAY)
+    assert sums["calibrated"]["endurance"]["min_soc_distance_m"] is not None
+    assert sums["design"]["endurance"]["min_soc_distance_m"] is None
+    rows = {r.event: r for r in points_row.points_rows(sums, load_competition(MICHIGAN))}
+    assert rows["endurance"].calibrated == 0.0 and rows["efficiency"].calibrated == 0.0
+    assert rows["endurance"].calibrated_status.startswith("DNF (endurance: pack below min_soc")
+    assert rows["endurance"].design >= 25.0 and rows["endurance"].design_status == "scored"
+    # the finish-limit search (pipelines.sim) found a limit the small pack lasts at
+    fl = sums["calibrated"]["endurance"]["finish_limit"]
+    assert fl["status"] == "found"
+    lim = rows["total_at_finish_limit"]
+    want = event_points({"endurance": {"time_s": fl["time_s"],
+                                       "energy_terminal_wh": fl["energy_terminal_wh"]}},
+                        load_competition(MICHIGAN))["total"]
+    assert lim.calibrated == pytest.approx(want) and lim.calibrated > 0.0
+    assert lim.calibrated_status.startswith(f"endurance at {fl['limit_w'] / 1e3:.2f} kW")
