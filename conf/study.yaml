@@ -8,10 +8,19 @@ defaults:
   - vehicle: wr217e
   - event: accel
   - study: sensitivity
+  - competition: fsae_michigan   # study.metric=points: scoring rules + the field's best (conf/competition/)
   - _self_
 model: two_track          # point_mass | bicycle | two_track
 cache_dir: outputs/study_cache   # per-point results (JSON); null: no cache
 progress: true            # tqdm bar for long studies
+# study.metric=points: what a study point scores (models/studies/points_metric.py, docs/studies.md)
+points:
+  events: [accel, skidpad, autocross, endurance]   # each run with conf/event/<name>.yaml
+  event_settings: {}      # per event, over its conf/event file, e.g. {endurance: {software_limit_w: null}}
+  energy_sigma: 0.05      # relative 1σ of the endurance energy need against the pack
+  capacity_rel_std: null  # cell-capacity fit's std error / value (quadrature with energy_sigma)
+  soc_margin: 0.0         # P(finish) is of the SOC staying above min_soc + soc_margin
+  dnf_points: 0.0         # endurance + efficiency points of a car that does not finish
 plots: true
 hydra:
   run:

@@ -5,6 +5,7 @@
     python -m pipelines.study study=architecture
     python -m pipelines.study -m hydra/launcher=joblib study=point vehicle.rear.gear_ratio=4,4.5,5
     python -m pipelines.study -m study=optimise_gears hydra.sweeper.n_trials=40
+    python -m pipelines.study study=power_limit_sweep study.metric=points competition=fsae_michigan
 
 Each run's output folder gets ``<table>.csv`` and ``<table>.md`` per table, ``*.png`` figures,
 ``config.yaml`` (the composed config, resolved) and ``provenance.json`` (overrides, physics hash,
@@ -56,6 +57,61 @@ def _event_kw(cfg: DictConfig) -> dict:
     return {k: v for k, v in event.items() if k != "name"} | {"model": cfg.model}
 
 
+def _metric(cfg: DictConfig) -> str:
+    """The study's metric (``study.metric``; ``points``: competition points, see
+    models/studies/points_metric.py)."""
+    return str(cfg.study.get("metric") or "time_s")
+
+
+def _plain(node) -> dict:
+    """A config node as a plain dict ({} for None)."""
+    if node is None:
+        return {}
+    out = OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else dict(node)
+    assert isinstance(out, dict)
+    return out
+
+
+def _points_settings(cfg: DictConfig) -> dict:
+    """The ``points`` node resolved, with each sub-event's settings: ``conf/event/<name>.yaml``
+    under ``points.event_settings.<name>`` under the study's ``study.points_event_settings.<name>``."""
+    node = _plain(cfg.get("points"))
+    own = _plain(cfg.study.get("points_event_settings"))
+    merged = {k: dict(v or {}) for k, v in (node.get("event_settings") or {}).items()}
+    for k, v in own.items():
+        merged[k] = {**merged.get(k, {}), **dict(v or {})}
+    node["event_settings"] = merged
+    events = {}
+    for name in node.get("events") or ["accel", "skidpad", "autocross", "endurance"]:
+        f = CONF_DIR / "event" / f"{name}.yaml"
+        if not f.is_file():
+            raise ValueError(f"points.events: no event config {f}")
+        base = OmegaConf.to_container(OmegaConf.load(f), resolve=True)
+        assert isinstance(base, dict)
+        base.update((node.get("event_settings") or {}).get(name) or {})
+        events[str(name)] = base
+    node["events"] = events
+    return node
+
+
+def _competition_doc(cfg: DictConfig) -> dict:
+    if cfg.get("competition") is None:
+        raise ValueError("study.metric=points needs a competition (competition=<name>, conf/competition/)")
+    doc = OmegaConf.to_container(cfg.competition, resolve=True)
+    assert isinstance(doc, dict)
+    return doc
+
+
+def points_event_from_config(cfg: DictConfig):
+    """The ``points`` event of ``study.metric=points``: the competition group and ``points``."""
+    from models.studies.points_metric import points_event
+    node = _points_settings(cfg)
+    return points_event(_competition_doc(cfg), node["events"], energy_sigma=float(node.get("energy_sigma", 0.05)),
+                        capacity_rel_std=node.get("capacity_rel_std"),
+                        soc_margin=float(node.get("soc_margin", 0.0)),
+                        dnf_points=float(node.get("dnf_points", 0.0)), model=cfg.model)
+
+
 def _sensitivity(cfg, vehicle, event, cache, out, plots):
     from models.studies.sensitivity import metric_display, sensitivity_table
     s = cfg.study
@@ -85,7 +141,11 @@ def _gear_sweep(cfg, vehicle, event, cache, out, plots):
         sweeps.append(gear_sweep(vehicle, axle, ratios, list(s.mus), event, cache=cache,
                                  progress=cfg.progress))
     sweep = pd.concat(sweeps, ignore_index=True)
-    optima = gear_optima(sweep, metric=s.metric, flat_tol_s=s.flat_tol_ms / 1e3)
+    if _metric(cfg) == "points":
+        optima = gear_optima(sweep, metric="points", flat_tol_s=float(s.get("flat_tol_points", 1.0)),
+                             maximize=True)
+    else:
+        optima = gear_optima(sweep, metric=s.metric, flat_tol_s=s.flat_tol_ms / 1e3)
     write_table(sweep, out, "gear_sweep")
     write_table(optima, out, "gear_optima")
     if plots:
@@ -105,11 +165,17 @@ def _architecture(cfg, vehicle, event, cache, out, plots):
     if cfg.event.name != "accel":
         raise ValueError("study=architecture compares the accel event (event=accel)")
     table, traces = compare_architectures(cars, reference=cfg.study.reference, **kw)
+    summary_points = {}
+    if _metric(cfg) == "points":
+        from models.studies.architecture import add_points
+        table = add_points(table, cars, points_event_from_config(cfg), cache=cache,
+                           reference=cfg.study.reference, progress=cfg.progress)
+        summary_points = {"points": dict(zip(table["label"], table["points"], strict=True))}
     write_table(table, out, "architecture")
     traces.to_csv(out / "traces.csv", index=False)
     if plots:
         figures.distance_time_figure(traces, out / "distance_time.png", kw["distance_m"])
-    return {"time_s": dict(zip(table["label"], table["time_s"], strict=True))}
+    return {"time_s": dict(zip(table["label"], table["time_s"], strict=True))} | summary_points
 
 
 def _awd_vs_rwd(cfg, vehicle, event, cache, out, plots):
@@ -131,6 +197,9 @@ def _awd_vs_rwd(cfg, vehicle, event, cache, out, plots):
 def _goals(cfg, vehicle, event, cache, out, plots):
     from models.studies import goals
     s = cfg.study
+    if _metric(cfg) == "points":
+        raise ValueError("study=goals has no points mode (its tables are accel times and energies); "
+                         "use study=sensitivity / gear_sweep / point with study.metric=points")
     kw = _event_kw(cfg)
     accel_kw = {k: kw[k] for k in ("distance_m", "dt_s", "model", "max_time_s", "tol_mps2",
                                    "max_iter") if k in kw}
@@ -180,12 +249,40 @@ def _endurance_study(module: str) -> Callable:
     vehicle, model, figure_dir) -> (tables, summary)`` (they drive the lap solver themselves)."""
     def run(cfg, vehicle, event, cache, out, plots):
         from importlib import import_module
+        kw = {}
+        if _metric(cfg) == "points":
+            kw["points"] = _endurance_points(cfg, vehicle, cache)
         tables, summary = import_module(f"models.studies.{module}").study_from_config(
-            cfg.study, vehicle, model=cfg.model, figure_dir=out if plots else None)
+            cfg.study, vehicle, model=cfg.model, figure_dir=out if plots else None, **kw)
         for name, df in tables.items():
             write_table(df, out, name)
         return summary
     return run
+
+
+def _endurance_points(cfg: DictConfig, vehicle: Vehicle, cache) -> dict:
+    """What the endurance studies need to score points: the competition, the points of the
+    events other than the endurance on the study vehicle (run once, cached), the risk model."""
+    from models.studies.points import competition_from_dict
+    from models.studies.points_metric import combined_sigma, points_event
+    from models.studies.runner import evaluate
+    node = _points_settings(cfg)
+    comp_doc = _competition_doc(cfg)
+    others = {k: v for k, v in node["events"].items() if k != "endurance"}
+    summaries = {}
+    if others:
+        ev = points_event(comp_doc, others, model=cfg.model)
+        m = evaluate(ev, [vehicle], cache=cache, desc="points: other events")[0]
+        for name in others:
+            summaries[name] = {k[len(name) + 1:]: v for k, v in m.items() if k.startswith(f"{name}_")}
+    return {"competition": competition_from_dict(comp_doc), "other_summaries": summaries,
+            "sigma": combined_sigma(float(node.get("energy_sigma", 0.05)), node.get("capacity_rel_std")),
+            "soc_margin": float(node.get("soc_margin", 0.0)), "dnf_points": float(node.get("dnf_points", 0.0)),
+            "event": points_event(comp_doc, node["events"], energy_sigma=float(node.get("energy_sigma", 0.05)),
+                                  capacity_rel_std=node.get("capacity_rel_std"),
+                                  soc_margin=float(node.get("soc_margin", 0.0)),
+                                  dnf_points=float(node.get("dnf_points", 0.0)), model=cfg.model),
+            "cache": cache}
 
 
 STUDIES: dict[str, Callable] = {"sensitivity": _sensitivity, "gear_sweep": _gear_sweep,
@@ -201,12 +298,16 @@ def run_study(cfg: DictConfig, out_dir: Path) -> dict:
     if name not in STUDIES:
         raise ValueError(f"study.name = {name!r}: expected one of {sorted(STUDIES)}")
     vehicle = vehicle_from_config(cfg.vehicle)
-    event = event_from_config(cfg.event, model=cfg.model)
+    event = (points_event_from_config(cfg) if _metric(cfg) == "points"
+             else event_from_config(cfg.event, model=cfg.model))
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     cache = ResultCache(cfg.cache_dir) if cfg.get("cache_dir") else None
     summary = STUDIES[name](cfg, vehicle, event, cache, out_dir, bool(cfg.get("plots", True)))
-    prov = {"study": name, "vehicle": vehicle.name, "event": event.key(),
+    key = event.key()
+    if event.name == "points":  # the full competition is in config.yaml; name it here
+        key = {**key, "competition": key["competition"].get("name")}
+    prov = {"study": name, "vehicle": vehicle.name, "event": key,
             "physics_version": physics_version(), "git_commit": _git_commit(),
             "overrides": _overrides()}
     if cache is not None:
@@ -234,10 +335,26 @@ def _objective(cfg: DictConfig, summary: dict):
     obj = cfg.study.get("objective")
     if obj is None:
         return None
+    from models.studies.points_metric import higher_is_better
+    if _metric(cfg) == "points":
+        obj = "points"  # study.metric=points: one objective, maximised (hydra.sweeper.direction)
     names = [obj] if isinstance(obj, str) else list(obj)
     vals = [float(summary[n]) for n in names]
-    vals = [v if np.isfinite(v) else 1e9 for v in vals]  # a failed point must not win
+    # a failed point must not win, whichever the direction
+    vals = [v if np.isfinite(v) else (-1e9 if higher_is_better(n) else 1e9)
+            for n, v in zip(names, vals, strict=True)]
     return vals[0] if isinstance(obj, str) else vals
+
+
+def _direction(metric: object, default: object = "minimize") -> object:
+    """Resolver ``${lapcal_direction:${study.metric},<default>}`` for hydra.sweeper.direction:
+    ``maximize`` for the points metric, else ``default`` (a direction or a list of them)."""
+    from models.studies.points_metric import higher_is_better
+    return "maximize" if metric is not None and higher_is_better(str(metric)) else default
+
+
+if not OmegaConf.has_resolver("lapcal_direction"):
+    OmegaConf.register_new_resolver("lapcal_direction", _direction)
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="study", version_base="1.3")

@@ -3,6 +3,7 @@
 # guide benchmarks a) and b) at the same mass).
 name: architecture
 reference: WR-217e design     # gap column is relative to this label
+metric: time_s            # points: also each car's competition points (conf/study.yaml `points`)
 cars:
   - {label: traction limit, vehicle: traction_limit, same_mass: true}
   - {label: traction limit + 80 kW mech, vehicle: traction_limit_80kw, same_mass: true}

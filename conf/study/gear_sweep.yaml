@@ -2,6 +2,7 @@
 # several mu_long, the other axle at its design ratio. 31 ratios x 5 mu per axle.
 name: gear_sweep
 metric: time_s
+flat_tol_points: 1.0      # metric=points: flat range within this many points of the best
 flat_tol_ms: 5.0          # "no significant difference": within this of the optimum
 mus: [1.0, 1.2, 1.4, 1.6, 1.8]
 axles:

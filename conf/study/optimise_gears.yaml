@@ -9,9 +9,10 @@ defaults:
 study:
   name: point
   objective: time_s
+  metric: null            # points: maximise competition points (study.metric=points)
 hydra:
   sweeper:
-    direction: minimize
+    direction: ${lapcal_direction:${study.metric},minimize}
     study_name: gears_${vehicle.name}
     n_trials: 40
     n_jobs: 1

@@ -5,12 +5,16 @@
 defaults:
   - override /hydra/sweeper: optuna
   - override /hydra/sweeper/sampler: nsgaii
+# study.metric=points: one objective, expected competition points, maximised (TPE is better
+# for one objective: add hydra/sweeper/sampler=tpe); the endurance then runs at the swept limit.
 study:
   name: point
   objective: [time_s, energy_terminal_wh]
+  metric: null
+  points_event_settings: {endurance: {software_limit_w: null}}   # the vehicle's (swept) limit
 hydra:
   sweeper:
-    direction: [minimize, minimize]
+    direction: ${lapcal_direction:${study.metric},[minimize,minimize]}
     study_name: power_limit_${vehicle.name}
     n_trials: 30
     n_jobs: 1

@@ -18,4 +18,6 @@ method: fixed_point       # fixed_point | bisect
 r_guess_ohm: null         # first pack-resistance guess [ohm]; null: the vehicle's own pack
 cell_mass_kg: 0.048       # per cell (18650 class) for the pack mass; null: no mass
 mass_follows_pack: false  # true: the car's mass moves with the cell count (cell_mass_kg each)
+metric: null              # points: + table pack_points (Np_min-1 .. Np_min+points_extra_parallel per Ns)
+points_extra_parallel: 3
 max_time_s: null          # only packs whose endurance takes <= this [s] may be chosen; null: any

@@ -3,3 +3,4 @@
 # vehicle.* override.
 name: point
 objective: time_s
+metric: null              # points: score the point in competition points (objective becomes points, maximised)

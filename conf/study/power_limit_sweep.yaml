@@ -15,4 +15,6 @@ limits:                   # software limits [W]: start..stop (inclusive) by step
   stop_w: 80000.0
   step_w: 5000.0
   values_w: null
+metric: null              # points: + table power_limit_points (P(finish), endurance, efficiency, total)
+                          # and the points-optimal limit in the summary (docs/power-limit-sweep.md)
 compare: {high_w: 80000.0, low_w: 40000.0}   # the guide's 80 -> 40 kW: +2.5 % time, -20 % energy

@@ -3,6 +3,7 @@ event for several cars on one distance-over-time plot and one table."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -10,6 +11,8 @@ import pandas as pd
 
 from models.params import Vehicle
 from models.solvers.accel import run_accel
+from models.studies.events import Event
+from models.studies.runner import ResultCache, evaluate
 
 
 def _drive(v: Vehicle) -> str:
@@ -59,4 +62,22 @@ def compare_architectures(vehicles: Mapping[str, Vehicle], reference: str | None
     return table, pd.concat(traces, ignore_index=True)
 
 
-__all__ = ["compare_architectures"]
+def add_points(table: pd.DataFrame, vehicles: Mapping[str, Vehicle], event: Event,
+               cache: ResultCache | None = None, reference: str | None = None,
+               progress: bool = False) -> pd.DataFrame:
+    """``table`` of ``compare_architectures`` with each car's competition points from the
+    ``points`` event (``models.studies.points_metric``): ``points`` (expected), ``p_finish``,
+    ``points_if_finish``, the per-event points, and the gap to ``reference`` in points."""
+    res = evaluate(event, list(vehicles.values()), cache=cache, progress=progress, desc="architecture points")
+    cols = ["points", "points_if_finish", "p_finish"] + sorted(
+        {k for m in res for k in m if k.startswith("points_") and k != "points_if_finish"})
+    out = table.copy()
+    for c in cols:
+        out[c] = [float(m.get(c, math.nan)) for m in res]
+    ref = reference if reference is not None else out["label"].iloc[0]
+    p_ref = float(out.loc[out["label"] == ref, "points"].iloc[0])
+    out[f"points_gap_to_{ref}"] = out["points"] - p_ref
+    return out
+
+
+__all__ = ["compare_architectures", "add_points"]

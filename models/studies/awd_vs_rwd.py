@@ -17,6 +17,7 @@ from scipy.optimize import brentq
 from models.params import Vehicle
 from models.studies.events import Event
 from models.studies.parameters import with_params
+from models.studies.points_metric import higher_is_better
 from models.studies.runner import ResultCache, evaluate
 
 
@@ -33,8 +34,10 @@ def rwd_variant(vehicle: Vehicle) -> Vehicle:
 def awd_vs_rwd(vehicle: Vehicle, mass_penalties_kg: Sequence[float], event: Event,
                metric: str = "time_s", cache: ResultCache | None = None,
                progress: bool = False) -> pd.DataFrame:
-    """Per mass penalty: the AWD and RWD metrics, the AWD gain, and the peak/launch
-    acceleration ratio (AWD / RWD - 1, the guide's "~30 %")."""
+    """Per mass penalty: the AWD and RWD metrics, the AWD gain (positive: AWD better; for the
+    points metrics higher is better), and the peak/launch acceleration ratio (AWD / RWD - 1,
+    the guide's "~30 %")."""
+    sign = -1.0 if higher_is_better(metric) else 1.0
     rwd = rwd_variant(vehicle)
     awd = [with_params(vehicle, {"mass_kg": vehicle.mass_kg + float(dm)})
            for dm in mass_penalties_kg]
@@ -44,7 +47,7 @@ def awd_vs_rwd(vehicle: Vehicle, mass_penalties_kg: Sequence[float], event: Even
     for dm, a in zip(mass_penalties_kg, res[1:], strict=True):
         row = {"mass_penalty_kg": float(dm), "awd_mass_kg": vehicle.mass_kg + float(dm),
                "rwd_mass_kg": vehicle.mass_kg, f"awd_{metric}": a[metric],
-               f"rwd_{metric}": r[metric], f"awd_gain_{metric}": r[metric] - a[metric]}
+               f"rwd_{metric}": r[metric], f"awd_gain_{metric}": sign * (r[metric] - a[metric])}
         for key in ("initial_accel_g", "peak_accel_g"):
             if key in a and key in r:
                 row[f"awd_{key}"] = a[key]
@@ -56,12 +59,14 @@ def awd_vs_rwd(vehicle: Vehicle, mass_penalties_kg: Sequence[float], event: Even
 
 def break_even_mass_penalty_kg(vehicle: Vehicle, event: Event, metric: str = "time_s",
                                upper_kg: float = 400.0, xtol_kg: float = 0.05) -> float:
-    """Front-drive mass penalty at which AWD and RWD tie on ``metric`` (lower is better);
-    inf if AWD still wins with ``upper_kg`` extra, NaN if RWD wins at no penalty."""
+    """Front-drive mass penalty at which AWD and RWD tie on ``metric`` (lower is better, higher
+    for the points metrics); inf if AWD still wins with ``upper_kg`` extra, NaN if RWD wins at
+    no penalty."""
+    sign = -1.0 if higher_is_better(metric) else 1.0
     target = event(rwd_variant(vehicle))[metric]
 
-    def gap(dm: float) -> float:
-        return float(event(with_params(vehicle, {"mass_kg": vehicle.mass_kg + dm}))[metric] - target)
+    def gap(dm: float) -> float:  # < 0: AWD better
+        return sign * float(event(with_params(vehicle, {"mass_kg": vehicle.mass_kg + dm}))[metric] - target)
 
     g0 = gap(0.0)
     if not g0 < 0:

@@ -130,7 +130,7 @@ def _lap_metrics(vehicle: Vehicle, default_track: str, laps: int | None = 1, sta
                  kind: str = "lap") -> dict[str, Any]:
     """Lap events through ``models.solvers.lap.run_laps`` (settings as in conf/event/*.yaml).
     Metrics: time_s, best_lap_s, energy_terminal_wh, energy_cells_wh, peak_terminal_power_kw,
-    soc_end, pack_runs_out (1/0)."""
+    soc_end, soc_min (lowest SOC of the run), soc_start, pack_runs_out (1/0)."""
     from models.params import replace_path
     from models.solvers.lap import LapSettings, run_laps
     from models.track import load_track
@@ -157,6 +157,8 @@ def _lap_metrics(vehicle: Vehicle, default_track: str, laps: int | None = 1, sta
         "energy_cells_wh": float(sum(res.lap_energy_cells_wh)) if elec else math.nan,
         "peak_terminal_power_kw": float(res["p_terminal_w"].max() / 1e3) if elec else math.nan,
         "soc_end": res.soc_end if elec else math.nan,
+        "soc_min": float(np.min(res["soc"])) if elec else math.nan,
+        "soc_start": float(vehicle.accumulator.initial_soc) if elec and vehicle.accumulator else math.nan,
         "pack_runs_out": float(bool(res.warnings)),
     }
 

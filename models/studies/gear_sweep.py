@@ -51,15 +51,17 @@ def _parabola_min(x: np.ndarray, y: np.ndarray, i: int) -> tuple[float, float]:
 
 
 def gear_optima(sweep: pd.DataFrame, metric: str = "time_s",
-                flat_tol_s: float = 0.005) -> pd.DataFrame:
+                flat_tol_s: float = 0.005, maximize: bool = False) -> pd.DataFrame:
     """Per (axle, mu_long): grid optimum, parabola-refined optimum, metric there, and the flat
-    range of ratios within ``flat_tol_s`` of the best. ``at_bound`` flags an optimum on the edge
-    of the swept range (widen the range)."""
+    range of ratios within ``flat_tol_s`` (in the metric's unit: s, or points) of the best.
+    ``at_bound`` flags an optimum on the edge of the swept range (widen the range).
+    ``maximize``: the best is the largest value (competition points)."""
+    sign = -1.0 if maximize else 1.0
     rows = []
     for (axle, mu), g in sweep.groupby(["axle", "mu_long"], sort=True):
         g = g.sort_values("gear_ratio")
         x = g["gear_ratio"].to_numpy(float)
-        y = g[metric].to_numpy(float)
+        y = sign * g[metric].to_numpy(float)  # minimise sign * metric
         ok = np.isfinite(y)
         if not ok.any():
             continue
@@ -68,9 +70,9 @@ def gear_optima(sweep: pd.DataFrame, metric: str = "time_s",
         xr, yr = _parabola_min(x, y, i)
         flat = x[y <= y[i] + flat_tol_s]
         rows.append({"axle": axle, "mu_long": mu, "best_ratio_grid": float(x[i]),
-                     f"best_{metric}": float(y[i]), "best_ratio": xr, f"refined_{metric}": yr,
+                     f"best_{metric}": sign * float(y[i]), "best_ratio": xr, f"refined_{metric}": sign * yr,
                      "flat_from": float(flat.min()), "flat_to": float(flat.max()),
-                     "flat_tol_ms": flat_tol_s * 1e3,
+                     **({"flat_tol_points": flat_tol_s} if maximize else {"flat_tol_ms": flat_tol_s * 1e3}),
                      "at_bound": bool(i == 0 or i == len(x) - 1)})
     return pd.DataFrame(rows)
 

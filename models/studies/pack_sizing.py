@@ -35,7 +35,10 @@ import pandas as pd
 
 from models.params import Accumulator, Vehicle, replace_paths
 from models.solvers.lap import LapError, run_laps
+from models.studies.events import Event
+from models.studies.points_metric import with_event_settings
 from models.studies.power_limit_sweep import Endurance, endurance_from_config
+from models.studies.runner import ResultCache, evaluate
 from models.track import Track, load_track
 
 CELL_MASS_18650_KG = 0.048
@@ -176,7 +179,7 @@ class PackSizer:
             reason = "" if finishes else (
                 f"SOC at the end {res.soc_end:.3f} < min_soc + margin {self.soc_target:.3f}"
                 + (" (pack runs out)" if res.warnings else ""))
-            row |= {"time_s": res.time_s, "energy_cells_wh": e_cells,
+            row |= {"time_s": res.time_s, "energy_cells_wh": e_cells, "soc_min": float(np.min(res["soc"])),
                     "energy_terminal_wh": float(sum(res.lap_energy_terminal_wh)),
                     "soc_end": res.soc_end, "finishes": bool(finishes), "reason": reason}
         self._memo[key] = row
@@ -395,11 +398,46 @@ def pack_sizing_figure(result: SizingResult, path: str | os.PathLike[str]) -> st
     return path
 
 
+def pack_points(sizer: PackSizer, result: SizingResult, event: Event, cache: ResultCache | None = None,
+                extra_parallel: int = 3, track: str | None = None, ds_m: float = 0.5) -> pd.DataFrame:
+    """Competition points (``models.studies.points_metric``, the ``points`` event) of the packs
+    around each Ns's smallest finishing one: Np from Np_min - 1 to Np_min + ``extra_parallel``
+    (a bigger pack finishes more surely, but is heavier when the mass follows the pack and has
+    a lower resistance). The endurance runs at the sizer's software limit on its track. One row
+    per pack: cells_series, cells_parallel, cells, vehicle_mass_kg, then the points metrics."""
+    endurance = sizer.endurance
+    ev = with_event_settings(event, "endurance", software_limit_w=float(sizer.limit_w),
+                             track=track or sizer.track.name, ds_m=float(ds_m),
+                             standing_start=bool(endurance.standing_start),
+                             laps=int(sizer.n_laps), distance_km=None)
+    packs: list[tuple[int, int]] = []
+    for r in result.candidates.itertuples(index=False):
+        np_min = getattr(r, "cells_parallel", None)
+        if np_min is None or not np.isfinite(np_min):
+            continue
+        lo = max(1, int(np_min) - 1)
+        packs += [(int(r.cells_series), n) for n in range(lo, int(np_min) + int(extra_parallel) + 1)]
+    if not packs:
+        return pd.DataFrame()
+    vehicles = [sizer.candidate_vehicle(ns, n) for ns, n in packs]
+    res = evaluate(ev, vehicles, cache=cache, desc="pack points",
+                   labels=[{"cells_series": ns, "cells_parallel": n} for ns, n in packs])
+    keep = ("points", "points_if_finish", "p_finish")
+    rows = [{"cells_series": ns, "cells_parallel": n, "cells": ns * n, "vehicle_mass_kg": v.mass_kg,
+             **{k: m[k] for k in m if k in keep or k.startswith("points_")},
+             "endurance_time_s": m.get("endurance_time_s"), "endurance_soc_min": m.get("endurance_soc_min")}
+            for (ns, n), v, m in zip(packs, vehicles, res, strict=True)]
+    return pd.DataFrame(rows)
+
+
 def study_from_config(study_cfg: Mapping[str, Any], vehicle: Vehicle, model: str = "two_track",
                       figure_dir: str | os.PathLike[str] | None = None,
+                      points: Mapping[str, Any] | None = None,
                       ) -> tuple[dict[str, pd.DataFrame], dict[str, Any]]:
     """Run ``conf/study/pack_sizing.yaml``: (tables by name, summary). Writes
-    ``pack_sizing.png`` into figure_dir unless it is None."""
+    ``pack_sizing.png`` into figure_dir unless it is None. ``points`` (``study.metric=points``:
+    {event: the points Event, cache}) adds the ``pack_points`` table (``pack_points``) and the
+    pack with the most expected points to the summary (``points_best``)."""
     from pathlib import Path
 
     track = load_track(study_cfg["track"], ds_m=float(study_cfg.get("ds_m", 0.5)))
@@ -419,9 +457,19 @@ def study_from_config(study_cfg: Mapping[str, Any], vehicle: Vehicle, model: str
         pack_sizing_figure(result, Path(figure_dir) / "pack_sizing.png")
     summary = {"feasible": result.feasible, "best": result.best, "reason": result.reason,
                "notes": result.notes, "simulations": result.simulations, **result.settings}
-    return {"pack_candidates": result.candidates, "pack_iterations": result.iterations,
-            "pack_evaluations": result.evaluations}, summary
+    tables = {"pack_candidates": result.candidates, "pack_iterations": result.iterations,
+              "pack_evaluations": result.evaluations}
+    if points is not None:
+        pp = pack_points(sizer, result, points["event"], cache=points.get("cache"),
+                         extra_parallel=int(study_cfg.get("points_extra_parallel", 3)),
+                         track=str(study_cfg["track"]), ds_m=float(study_cfg.get("ds_m", 0.5)))
+        tables["pack_points"] = pp
+        if len(pp) and pp["points"].notna().any():
+            best = pp.loc[pp["points"].idxmax()]
+            summary["points_best"] = {k: (v.item() if isinstance(v, np.generic) else v)
+                                      for k, v in best.to_dict().items()}
+    return tables, summary
 
 
 __all__ = ["CELL_MASS_18650_KG", "cell_energy_wh", "SizingResult", "PackSizer",
-           "iteration_table", "pack_sizing_figure", "study_from_config"]
+           "iteration_table", "pack_sizing_figure", "study_from_config", "pack_points"]

@@ -220,6 +220,13 @@ def load_competition(path: str | Path) -> Competition:
     """``Competition`` from ``conf/competition/<name>.yaml`` (layout: see the shipped files)."""
     path = Path(path)
     doc = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    return competition_from_dict(doc, path)
+
+
+def competition_from_dict(doc: dict[str, Any], path: str | Path = "<competition>") -> Competition:
+    """``Competition`` from the mapping of a ``conf/competition/<name>.yaml`` (e.g. the composed
+    ``competition`` group of lapcal-study); ``path`` names it in error messages."""
+    path = Path(path)
     for key in ("events", "tmin_s", "endurance"):
         if key not in doc:
             raise ValueError(f"{path}: missing top-level key {key!r}")

@@ -24,6 +24,8 @@ import pandas as pd
 
 from models.params import Vehicle, replace_paths
 from models.solvers.lap import LapError, LapResult, LapSettings, run_laps
+from models.studies.points import Competition
+from models.studies.points_metric import finish_probability, score
 from models.track import Track, load_track
 
 ENDURANCE_DISTANCE_M = 22_000.0  # FSAE endurance
@@ -82,7 +84,7 @@ def endurance_metrics(vehicle: Vehicle, track: Track, endurance: Endurance = End
         nan_keys = ("time_s", "mean_lap_s", "first_lap_s", "flying_lap_s", "energy_cells_wh",
                     "energy_terminal_wh", "pack_loss_wh", "motor_loss_wh", "driveline_loss_wh",
                     "mech_drive_wh", "drag_wh", "mean_terminal_power_w", "peak_terminal_power_w",
-                    "peak_cell_power_w", "pack_efficiency", "soc_end")
+                    "peak_cell_power_w", "pack_efficiency", "soc_end", "soc_min")
         return base | {k: math.nan for k in nan_keys} | {"pack_runs_out": True,
                                                           "infeasible": str(exc)}
     laps = np.asarray(res.lap_times_s)
@@ -101,6 +103,7 @@ def endurance_metrics(vehicle: Vehicle, track: Track, endurance: Endurance = End
         "pack_efficiency": out["energy_terminal_wh"] / out["energy_cells_wh"]
         if out["energy_cells_wh"] > 0 else math.nan,
         "soc_end": res.soc_end,
+        "soc_min": float(np.min(c["soc"])) if acc is not None else math.nan,
         "pack_runs_out": bool(res.warnings) or (acc is not None and res.soc_end < acc.min_soc),
         "infeasible": "",
     }
@@ -231,6 +234,54 @@ def power_limit_figure(table: pd.DataFrame, path: Path, guide: bool = True) -> P
     return path
 
 
+def points_table(table: pd.DataFrame, vehicle: Vehicle, competition: Competition,
+                 other_summaries: Mapping[str, Mapping[str, Any]] | None = None, sigma: float = 0.05,
+                 soc_margin: float = 0.0, dnf_points: float = 0.0) -> pd.DataFrame:
+    """Competition points per software limit of a ``power_limit_sweep`` table
+    (``models.studies.points_metric``): P(finish) from each row's lowest SOC against
+    ``min_soc + soc_margin`` with relative energy sigma ``sigma``, the endurance and efficiency
+    points if it finishes and expected, and the total with the events in ``other_summaries``
+    (accel, skidpad, autocross: they do not depend on the endurance limit).
+
+    Columns: software_limit_w, time_s, energy_terminal_wh, soc_min, p_finish,
+    points_endurance_if_finish, points_efficiency_if_finish, points_endurance, points_efficiency,
+    points_if_finish, points (expected total)."""
+    acc = vehicle.accumulator
+    rows = []
+    for r in table.sort_values("software_limit_w").itertuples(index=False):
+        endu = {"time_s": r.time_s, "energy_terminal_wh": r.energy_terminal_wh}
+        if isinstance(r.infeasible, str) and r.infeasible:
+            p = 0.0
+        elif acc is None:
+            p = 1.0
+        else:
+            p = finish_probability(acc.initial_soc, float(r.soc_min), acc.min_soc + soc_margin, sigma)
+        summaries = {**{k: dict(v) for k, v in (other_summaries or {}).items()}, "endurance": endu}
+        pts = score(summaries, competition, p, dnf_points)
+        rows.append({"software_limit_w": r.software_limit_w, "time_s": r.time_s,
+                     "energy_terminal_wh": r.energy_terminal_wh, "soc_min": r.soc_min, **pts})
+    return pd.DataFrame(rows)
+
+
+def points_optimum(points: pd.DataFrame, metric: str = "points") -> dict[str, Any]:
+    """The limit [W] with the most ``metric`` (grid), refined by a parabola through it and its
+    neighbours (the grid point when on the edge or the parabola opens upward); ``at_bound`` when
+    the best is an end of the sweep."""
+    t = points.dropna(subset=[metric]).sort_values("software_limit_w")
+    if t.empty:
+        return {"limit_w": math.nan, metric: math.nan, "at_bound": True}
+    x = t["software_limit_w"].to_numpy(float)
+    y = t[metric].to_numpy(float)
+    i = int(np.argmax(y))
+    xr, yr = float(x[i]), float(y[i])
+    if 0 < i < len(x) - 1:
+        a, b, c = np.polyfit(x[i - 1:i + 2], y[i - 1:i + 2], 2)
+        if a < 0:
+            xr, yr = float(-b / (2 * a)), float(np.polyval([a, b, c], -b / (2 * a)))
+    return {"limit_w_grid": float(x[i]), f"{metric}_grid": float(y[i]), "limit_w": xr,
+            f"refined_{metric}": yr, "at_bound": bool(i == 0 or i == len(x) - 1)}
+
+
 def limits_from_config(cfg: Mapping[str, Any]) -> np.ndarray:
     """Software limits [W] from ``{start_w, stop_w, step_w}`` (stop included) or ``values_w``."""
     if cfg.get("values_w") is not None:
@@ -251,9 +302,13 @@ def endurance_from_config(cfg: Mapping[str, Any], model: str = "two_track") -> E
 
 
 def study_from_config(study_cfg: Mapping[str, Any], vehicle: Vehicle, model: str = "two_track",
-                      figure_dir: Path | None = None) -> tuple[dict[str, pd.DataFrame], dict[str, Any]]:
+                      figure_dir: Path | None = None, points: Mapping[str, Any] | None = None,
+                      ) -> tuple[dict[str, pd.DataFrame], dict[str, Any]]:
     """Run the sweep of ``conf/study/power_limit_sweep.yaml``: (tables by name, summary).
-    Writes ``power_limit_sweep.png`` into figure_dir unless it is None."""
+    Writes ``power_limit_sweep.png`` into figure_dir unless it is None. ``points``
+    (``study.metric=points``): {competition: Competition, other_summaries, sigma, soc_margin,
+    dnf_points} adds the ``power_limit_points`` table, the points-optimal limit and the highest
+    limit the pack lasts at (``finish_limit``) to the summary."""
     track = load_track(study_cfg["track"], ds_m=float(study_cfg.get("ds_m", 0.5)))
     endurance = endurance_from_config(study_cfg, model)
     table = power_limit_sweep(vehicle, track, limits_from_config(study_cfg["limits"]), endurance)
@@ -266,12 +321,62 @@ def study_from_config(study_cfg: Mapping[str, Any], vehicle: Vehicle, model: str
     limits = set(table["software_limit_w"])
     if cmp is not None and float(cmp["high_w"]) in limits and float(cmp["low_w"]) in limits:
         summary["comparison"] = compare_limits(table, float(cmp["high_w"]), float(cmp["low_w"]))
+    tables = {"power_limit_sweep": table, "power_limit_rates": rates}
+    if points is not None:
+        from models.studies.finish_limit import finish_limit
+        pt = points_table(table, vehicle, points["competition"], points.get("other_summaries"),
+                          float(points.get("sigma", 0.05)), float(points.get("soc_margin", 0.0)),
+                          float(points.get("dnf_points", 0.0)))
+        tables["power_limit_points"] = pt
+        summary["points_optimum"] = points_optimum(pt, "points")
+        summary["points_optimum_if_finish"] = points_optimum(pt, "points_if_finish")
+        fl = finish_limit(vehicle, track, endurance, soc_margin=float(points.get("soc_margin", 0.0)))
+        summary["finish_limit"] = fl.as_dict()
+        if figure_dir is not None:
+            points_figure(pt, Path(figure_dir) / "power_limit_points.png", fl.limit_w)
     if figure_dir is not None:
         power_limit_figure(table, Path(figure_dir) / "power_limit_sweep.png")
-    return {"power_limit_sweep": table, "power_limit_rates": rates}, summary
+    return tables, summary
+
+
+def points_figure(points: pd.DataFrame, path: Path, finish_limit_w: float | None = None) -> Path:
+    """Expected and if-finish points (total, endurance, efficiency) and P(finish) over the limit."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = points.sort_values("software_limit_w")
+    p_kw = t["software_limit_w"] / 1e3
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    ax.plot(p_kw, t["points"], "o-", color="C0", label="expected total")
+    ax.plot(p_kw, t["points_if_finish"], "o--", color="C0", alpha=0.5, label="total if it finishes")
+    for col, c, lab in (("points_endurance", "C2", "endurance (expected)"),
+                        ("points_efficiency", "C3", "efficiency (expected)")):
+        if col in t:
+            ax.plot(p_kw, t[col], "s-", color=c, label=lab)
+    ax2 = ax.twinx()
+    ax2.plot(p_kw, t["p_finish"], ":", color="k", label="P(finish)")
+    ax2.set_ylim(0, 1.05)
+    ax2.set_ylabel("P(finish)")
+    opt = points_optimum(points)
+    if math.isfinite(opt["limit_w"]):
+        ax.axvline(opt["limit_w"] / 1e3, color="C0", ls=":", lw=1)
+    if finish_limit_w is not None:
+        ax.axvline(finish_limit_w / 1e3, color="grey", ls="--", lw=1)
+    ax.set_xlabel("endurance software power limit [kW] (dotted: points optimum, dashed: finish limit)")
+    ax.set_ylabel("points")
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="best")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 __all__ = ["Endurance", "ENDURANCE_DISTANCE_M", "energy_breakdown_wh", "endurance_metrics",
            "power_limit_sweep", "compare_limits", "marginal_rates", "knee_limit_w",
            "power_limit_figure", "limits_from_config", "endurance_from_config",
-           "study_from_config"]
+           "study_from_config", "points_table", "points_optimum", "points_figure"]

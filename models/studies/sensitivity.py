@@ -24,7 +24,10 @@ _DISPLAY = {"_s": ("ms", 1e3), "_wh": ("Wh", 1.0), "_kwh": ("kWh", 1.0), "_mps":
 
 
 def metric_display(metric: str) -> tuple[str, float]:
-    """(display unit, factor from the metric's SI value) from the metric name's unit suffix."""
+    """(display unit, factor from the metric's SI value) from the metric name's unit suffix;
+    competition points (``points``, ``points_*``) in ``pts``."""
+    if metric == "points" or metric.startswith("points_"):
+        return "pts", 1.0
     for suffix, (unit, factor) in _DISPLAY.items():
         if metric.endswith(suffix):
             return unit, factor
