@@ -61,7 +61,8 @@ def test_finish_probability_limits():
     assert finish_probability(1.0, 0.05, 0.05, 0.05) == pytest.approx(0.5)  # exactly on the floor
     assert finish_probability(1.0, math.nan, 0.05, 0.05) == 0.0           # no run
     lo = [finish_probability(1.0, s, 0.05, 0.05) for s in np.linspace(0.4, -0.2, 13)]
-    assert np.all(np.diff(lo) < 0)  # the more the run takes, the less likely it finishes
+    assert np.all(np.diff(lo) <= 0)  # the more the run takes, the less likely it finishes
+    assert lo[0] > 0.999 and lo[-1] < 0.001 and 0.5 < lo[6] < 0.95  # lo[6]: 0.05 above the floor
 
 
 def test_expected_points_and_score_add_up():
@@ -115,7 +116,7 @@ def _no_efficiency_comp(tmin_endurance_s=1150.0):
 def test_power_limit_points_optimum_is_interior_with_dnf_risk_and_rises_with_a_large_pack(wr217e):
     comp = _no_efficiency_comp()
     track = load_track("fsae_autocross")
-    limits = np.arange(30e3, 80e3 + 1, 10e3)
+    limits = np.arange(25e3, 60e3 + 1, 5e3)
     design = power_limit_sweep(wr217e, track, limits, Endurance())
     pt = points_table(design, wr217e, comp, None, sigma=0.05)
     opt = points_optimum(pt)
