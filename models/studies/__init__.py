@@ -4,10 +4,10 @@ Each study is a pure function of a vehicle and an ``Event`` (``vehicle -> dict o
 returning pandas DataFrames; ``pipelines/study.py`` is the CLI that writes them.
 """
 
+from models.studies import points_metric as _points_metric  # noqa: F401,I001  (registers the "points" event)
 from models.studies.events import EVENTS, Event, event_from_config, make_event, register_event
 from models.studies.parameters import Variable, get_param, variables_from_config, with_params
 from models.studies.runner import ResultCache, evaluate, point_key
-from models.studies import points_metric as _points_metric  # noqa: F401,I001  (registers the "points" event)
 
 __all__ = ["EVENTS", "Event", "event_from_config", "make_event", "register_event", "Variable",
            "get_param", "variables_from_config", "with_params", "ResultCache", "evaluate",

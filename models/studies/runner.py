@@ -30,8 +30,9 @@ _MODELS_DIR = Path(__file__).resolve().parent.parent
 @lru_cache(maxsize=1)
 def physics_version() -> str:
     """Short hash of the simulator's source (models/*.py, models/solvers/*.py and the event
-    functions in models/studies/events.py, the scoring in points.py / points_metric.py). Data files an event reads (tracks) are not in it:
-    name them in the event settings, and clear the cache when such a file changes."""
+    functions in models/studies/events.py, the scoring in points.py / points_metric.py). Data
+    files an event reads (tracks) are not in it: name them in the event settings, and clear the
+    cache when such a file changes."""
     h = hashlib.sha256()
     files = (list(_MODELS_DIR.glob("*.py")) + list((_MODELS_DIR / "solvers").glob("*.py"))
              + [_MODELS_DIR / "studies" / f for f in ("events.py", "points.py", "points_metric.py")])
