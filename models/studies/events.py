@@ -24,6 +24,9 @@ if TYPE_CHECKING:
 
 EventFn = Callable[..., dict[str, Any]]
 EVENTS: dict[str, EventFn] = {}
+# composite events (``points``) that can read and write their sub-events through a study cache:
+# ``fn(vehicle, cache, **settings)``; ``runner.evaluate`` uses them when it has a cache
+CACHED_EVENTS: dict[str, Callable[..., dict[str, Any]]] = {}
 
 
 def register_event(name: str) -> Callable[[EventFn], EventFn]:

@@ -38,8 +38,9 @@ from functools import lru_cache
 from typing import Any
 
 from models.params import Vehicle
-from models.studies.events import EVENTS, Event, make_event, register_event
+from models.studies.events import CACHED_EVENTS, EVENTS, Event, make_event, register_event
 from models.studies.points import Competition, competition_from_dict, event_points
+from models.studies.runner import ResultCache, point_key
 
 DEFAULT_EVENTS = ("accel", "skidpad", "autocross", "endurance")
 FINISH_EVENT = "endurance"
@@ -133,6 +134,17 @@ def _competition(doc_json: str) -> Competition:
     return competition_from_dict(json.loads(doc_json), "competition")
 
 
+def _cached_run(event: Event, vehicle: Vehicle, cache: ResultCache | None) -> dict[str, Any]:
+    if cache is None:
+        return event(vehicle)
+    key = point_key(vehicle, event)
+    metrics = cache.get(key)
+    if metrics is None:
+        metrics = event(vehicle)
+        cache.put(key, metrics, {"sub_event_of": "points"})
+    return metrics
+
+
 @register_event("points")
 def points_metrics(vehicle: Vehicle, competition: Mapping[str, Any],
                    events: Mapping[str, Mapping[str, Any]] | None = None,
@@ -146,13 +158,26 @@ def points_metrics(vehicle: Vehicle, competition: Mapping[str, Any],
     one decides P(finish)). Metrics: the ``score`` keys plus ``<event>_<metric>`` of every
     sub-event (``endurance_time_s``, ``endurance_energy_terminal_wh``, ``endurance_soc_min``, ...).
     """
+    return points_metrics_cached(vehicle, None, competition, events, energy_sigma, capacity_rel_std,
+                                 soc_margin, dnf_points, model)
+
+
+def points_metrics_cached(vehicle: Vehicle, cache: ResultCache | None, competition: Mapping[str, Any],
+                          events: Mapping[str, Mapping[str, Any]] | None = None,
+                          energy_sigma: float = 0.05, capacity_rel_std: float | None = None,
+                          soc_margin: float = 0.0, dnf_points: float = 0.0,
+                          model: str = "two_track") -> dict[str, Any]:
+    """``points_metrics`` with each sub-event read from / written to ``cache`` under its own key
+    (so a new competition reference or risk setting re-scores without re-simulating, and the
+    points share runs with studies of the single events)."""
     comp = _competition(json.dumps(dict(competition), sort_keys=True, default=str))
     evs = {name: {} for name in DEFAULT_EVENTS} if events is None else events
     summaries: dict[str, dict[str, Any]] = {}
     for name, settings in evs.items():
         kw = {k: v for k, v in dict(settings or {}).items() if k not in _NOT_SETTINGS}
         kw.setdefault("model", model)
-        summaries[name] = EVENTS[name](vehicle, **kw)
+        sub = make_event(name, **kw)
+        summaries[name] = _cached_run(sub, vehicle, cache)
     sigma = combined_sigma(energy_sigma, capacity_rel_std)
     out: dict[str, Any] = score(summaries, comp, _p_finish(vehicle, summaries.get(FINISH_EVENT), sigma, soc_margin),
                                 dnf_points)
@@ -160,6 +185,9 @@ def points_metrics(vehicle: Vehicle, competition: Mapping[str, Any],
         for k, v in m.items():
             out[f"{name}_{k}"] = v if isinstance(v, str) else float(v)
     return out
+
+
+CACHED_EVENTS["points"] = points_metrics_cached
 
 
 def points_event(competition: Mapping[str, Any], events: Mapping[str, Mapping[str, Any]] | Sequence[str] | None = None,
@@ -193,4 +221,5 @@ def with_event_settings(event: Event, name: str, **settings: Any) -> Event:
 
 
 __all__ = ["DEFAULT_EVENTS", "with_event_settings", "HIGHER_IS_BETTER", "higher_is_better", "combined_sigma",
-           "finish_probability", "expected_points", "score", "points_metrics", "points_event"]
+           "finish_probability", "expected_points", "score", "points_metrics", "points_metrics_cached",
+           "points_event"]

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from models.params import Vehicle
-from models.studies.events import Event
+from models.studies.events import CACHED_EVENTS, Event
 
 log = logging.getLogger("lapcal.study")
 _MODELS_DIR = Path(__file__).resolve().parent.parent
@@ -106,7 +106,9 @@ def evaluate(event: Event, vehicles: Sequence[Vehicle], cache: ResultCache | Non
             key = point_key(vehicle, event)
             cached = cache.get(key)
             if cached is None:
-                metrics = event(vehicle)
+                composite = CACHED_EVENTS.get(event.name)
+                metrics = (event(vehicle) if composite is None
+                           else composite(vehicle, cache, **event.settings))
                 cache.put(key, metrics, label)
             else:
                 metrics = cached

@@ -252,3 +252,25 @@ def test_point_multirun_in_points(tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     pts = [pd.read_csv(tmp_path / str(i) / "point.csv")["points"].iloc[0] for i in (0, 1)]
     assert np.isfinite(pts).all()
+
+
+def test_sub_events_are_cached_so_a_new_reference_rescoring_does_not_resimulate(tmp_path, wr217e):
+    from models.studies import EVENTS
+    calls = []
+    real = EVENTS["endurance"]
+
+    def counted(vehicle, **kw):
+        calls.append(1)
+        return real(vehicle, **kw)
+
+    EVENTS["endurance"] = counted
+    try:
+        cache = ResultCache(tmp_path)
+        a = evaluate(points_event(COMP_DOC, _events()), [wr217e], cache=cache)[0]
+        faster_field = {**COMP_DOC, "tmin_s": {**COMP_DOC["tmin_s"], "endurance": 1150.0}}
+        b = evaluate(points_event(faster_field, _events()), [wr217e], cache=cache)[0]
+    finally:
+        EVENTS["endurance"] = real
+    assert len(calls) == 1  # the second competition re-scored the cached endurance
+    assert b["endurance_time_s"] == a["endurance_time_s"]
+    assert b["points_endurance_if_finish"] < a["points_endurance_if_finish"]  # a faster field
