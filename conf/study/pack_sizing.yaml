@@ -20,4 +20,5 @@ cell_mass_kg: 0.048       # per cell (18650 class) for the pack mass; null: no m
 mass_follows_pack: false  # true: the car's mass moves with the cell count (cell_mass_kg each)
 metric: null              # points: + table pack_points (Np_min-1 .. Np_min+points_extra_parallel per Ns)
 points_extra_parallel: 3
+points_tol: 0.5           # points_best: the fewest cells within this many points of the most
 max_time_s: null          # only packs whose endurance takes <= this [s] may be chosen; null: any

@@ -399,12 +399,15 @@ def pack_sizing_figure(result: SizingResult, path: str | os.PathLike[str]) -> st
 
 
 def pack_points(sizer: PackSizer, result: SizingResult, event: Event, cache: ResultCache | None = None,
-                extra_parallel: int = 3, track: str | None = None, ds_m: float = 0.5) -> pd.DataFrame:
+                extra_parallel: int = 3, track: str | None = None, ds_m: float = 0.5,
+                other_events_software_limit_w: float | None = None) -> pd.DataFrame:
     """Competition points (``models.studies.points_metric``, the ``points`` event) of the packs
     around each Ns's smallest finishing one: Np from Np_min - 1 to Np_min + ``extra_parallel``
     (a bigger pack finishes more surely, but is heavier when the mass follows the pack and has
-    a lower resistance). The endurance runs at the sizer's software limit on its track. One row
-    per pack: cells_series, cells_parallel, cells, vehicle_mass_kg, then the points metrics."""
+    a lower resistance). The endurance runs at the sizer's software limit on its track; the other
+    events with ``other_events_software_limit_w`` (the study vehicle's own setting: the sizing
+    limit is an endurance setting). One row per pack: cells_series, cells_parallel, cells,
+    vehicle_mass_kg, then the points metrics."""
     endurance = sizer.endurance
     ev = with_event_settings(event, "endurance", software_limit_w=float(sizer.limit_w),
                              track=track or sizer.track.name, ds_m=float(ds_m),
@@ -419,7 +422,8 @@ def pack_points(sizer: PackSizer, result: SizingResult, event: Event, cache: Res
         packs += [(int(r.cells_series), n) for n in range(lo, int(np_min) + int(extra_parallel) + 1)]
     if not packs:
         return pd.DataFrame()
-    vehicles = [sizer.candidate_vehicle(ns, n) for ns, n in packs]
+    own = {"power_limit.software_limit_w": other_events_software_limit_w}
+    vehicles = [replace_paths(sizer.candidate_vehicle(ns, n), own) for ns, n in packs]
     res = evaluate(ev, vehicles, cache=cache, desc="pack points",
                    labels=[{"cells_series": ns, "cells_parallel": n} for ns, n in packs])
     keep = ("points", "points_if_finish", "p_finish")
@@ -436,8 +440,8 @@ def study_from_config(study_cfg: Mapping[str, Any], vehicle: Vehicle, model: str
                       ) -> tuple[dict[str, pd.DataFrame], dict[str, Any]]:
     """Run ``conf/study/pack_sizing.yaml``: (tables by name, summary). Writes
     ``pack_sizing.png`` into figure_dir unless it is None. ``points`` (``study.metric=points``:
-    {event: the points Event, cache}) adds the ``pack_points`` table (``pack_points``) and the
-    pack with the most expected points to the summary (``points_best``)."""
+    {event: the points Event, cache}) adds the ``pack_points`` table (``pack_points``) and to the
+    summary the smallest pack within ``points_tol`` of the most expected points (``points_best``)."""
     from pathlib import Path
 
     track = load_track(study_cfg["track"], ds_m=float(study_cfg.get("ds_m", 0.5)))
@@ -462,10 +466,15 @@ def study_from_config(study_cfg: Mapping[str, Any], vehicle: Vehicle, model: str
     if points is not None:
         pp = pack_points(sizer, result, points["event"], cache=points.get("cache"),
                          extra_parallel=int(study_cfg.get("points_extra_parallel", 3)),
-                         track=str(study_cfg["track"]), ds_m=float(study_cfg.get("ds_m", 0.5)))
+                         track=str(study_cfg["track"]), ds_m=float(study_cfg.get("ds_m", 0.5)),
+                         other_events_software_limit_w=vehicle.power_limit.software_limit_w)
         tables["pack_points"] = pp
         if len(pp) and pp["points"].notna().any():
-            best = pp.loc[pp["points"].idxmax()]
+            # the smallest pack within points_tol of the most points (more cells for less than
+            # that is not worth it; ties: more points)
+            tol = float(study_cfg.get("points_tol", 0.5))
+            near = pp[pp["points"] >= pp["points"].max() - tol]
+            best = near.sort_values(["cells", "points"], ascending=[True, False], kind="stable").iloc[0]
             summary["points_best"] = {k: (v.item() if isinstance(v, np.generic) else v)
                                       for k, v in best.to_dict().items()}
     return tables, summary

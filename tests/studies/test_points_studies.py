@@ -220,7 +220,9 @@ def test_pack_sizing_study_scores_packs(tmp_path):
     # a bigger pack of the same cell finishes at least as surely
     pp = pp.sort_values("cells_parallel")
     assert np.all(np.diff(pp["p_finish"]) >= -1e-9)
-    assert summary["points_best"]["points"] == pytest.approx(pp["points"].max())
+    best = summary["points_best"]
+    assert best["points"] >= pp["points"].max() - 0.5
+    assert best["cells"] == pp.loc[pp["points"] >= pp["points"].max() - 0.5, "cells"].min()
 
 
 def test_goals_refuses_points(tmp_path):
