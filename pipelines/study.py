@@ -109,7 +109,9 @@ def points_event_from_config(cfg: DictConfig):
     return points_event(_competition_doc(cfg), node["events"], energy_sigma=float(node.get("energy_sigma", 0.05)),
                         capacity_rel_std=node.get("capacity_rel_std"),
                         soc_margin=float(node.get("soc_margin", 0.0)),
-                        dnf_points=float(node.get("dnf_points", 0.0)), model=cfg.model)
+                        dnf_points=float(node.get("dnf_points", 0.0)), model=cfg.model,
+                        software_limit_endurance_only=bool(
+                            cfg.study.get("points_software_limit_endurance_only", False)))
 
 
 def _sensitivity(cfg, vehicle, event, cache, out, plots):

@@ -12,6 +12,7 @@ study:
   objective: [time_s, energy_terminal_wh]
   metric: null
   points_event_settings: {endurance: {software_limit_w: null}}   # the vehicle's (swept) limit
+  points_software_limit_endurance_only: true   # ... in the endurance only: the others at 80 kW
 hydra:
   sweeper:
     direction: ${lapcal_direction:${study.metric},[minimize,minimize]}

@@ -37,7 +37,7 @@ from collections.abc import Mapping, Sequence
 from functools import lru_cache
 from typing import Any
 
-from models.params import Vehicle
+from models.params import Vehicle, replace_path
 from models.studies.events import CACHED_EVENTS, EVENTS, Event, make_event, register_event
 from models.studies.points import Competition, competition_from_dict, event_points
 from models.studies.runner import ResultCache, point_key
@@ -150,7 +150,7 @@ def points_metrics(vehicle: Vehicle, competition: Mapping[str, Any],
                    events: Mapping[str, Mapping[str, Any]] | None = None,
                    energy_sigma: float = 0.05, capacity_rel_std: float | None = None,
                    soc_margin: float = 0.0, dnf_points: float = 0.0,
-                   model: str = "two_track") -> dict[str, Any]:
+                   model: str = "two_track", software_limit_endurance_only: bool = False) -> dict[str, Any]:
     """Run the sub-events on ``vehicle`` and score them (module docstring).
 
     ``competition``: the mapping of a ``conf/competition/<name>.yaml``; ``events``: event name ->
@@ -159,25 +159,33 @@ def points_metrics(vehicle: Vehicle, competition: Mapping[str, Any],
     sub-event (``endurance_time_s``, ``endurance_energy_terminal_wh``, ``endurance_soc_min``, ...).
     """
     return points_metrics_cached(vehicle, None, competition, events, energy_sigma, capacity_rel_std,
-                                 soc_margin, dnf_points, model)
+                                 soc_margin, dnf_points, model, software_limit_endurance_only)
 
 
 def points_metrics_cached(vehicle: Vehicle, cache: ResultCache | None, competition: Mapping[str, Any],
                           events: Mapping[str, Mapping[str, Any]] | None = None,
                           energy_sigma: float = 0.05, capacity_rel_std: float | None = None,
                           soc_margin: float = 0.0, dnf_points: float = 0.0,
-                          model: str = "two_track") -> dict[str, Any]:
+                          model: str = "two_track", software_limit_endurance_only: bool = False,
+                          ) -> dict[str, Any]:
     """``points_metrics`` with each sub-event read from / written to ``cache`` under its own key
     (so a new competition reference or risk setting re-scores without re-simulating, and the
-    points share runs with studies of the single events)."""
+    points share runs with studies of the single events). ``software_limit_endurance_only``: the
+    vehicle's ``power_limit.software_limit_w`` is a team's endurance setting, so the other events
+    run without it (at the rule limit) and the endurance with it (unless its own setting gives
+    one) — for sweeps over ``vehicle.power_limit.software_limit_w``."""
     comp = _competition(json.dumps(dict(competition), sort_keys=True, default=str))
     evs = {name: {} for name in DEFAULT_EVENTS} if events is None else events
     summaries: dict[str, dict[str, Any]] = {}
+    own_limit = vehicle.power_limit.software_limit_w
+    rule_car = (replace_path(vehicle, "power_limit.software_limit_w", None)
+                if software_limit_endurance_only and own_limit is not None else vehicle)
     for name, settings in evs.items():
         kw = {k: v for k, v in dict(settings or {}).items() if k not in _NOT_SETTINGS}
         kw.setdefault("model", model)
+        car = vehicle if name == FINISH_EVENT else rule_car
         sub = make_event(name, **kw)
-        summaries[name] = _cached_run(sub, vehicle, cache)
+        summaries[name] = _cached_run(sub, car, cache)
     sigma = combined_sigma(energy_sigma, capacity_rel_std)
     out: dict[str, Any] = score(summaries, comp, _p_finish(vehicle, summaries.get(FINISH_EVENT), sigma, soc_margin),
                                 dnf_points)
@@ -192,7 +200,8 @@ CACHED_EVENTS["points"] = points_metrics_cached
 
 def points_event(competition: Mapping[str, Any], events: Mapping[str, Mapping[str, Any]] | Sequence[str] | None = None,
                  energy_sigma: float = 0.05, capacity_rel_std: float | None = None, soc_margin: float = 0.0,
-                 dnf_points: float = 0.0, model: str = "two_track") -> Event:
+                 dnf_points: float = 0.0, model: str = "two_track",
+                 software_limit_endurance_only: bool = False) -> Event:
     """The ``points`` ``Event`` (JSON-able settings, so it is cached per point like any event).
     ``events`` may be a list of names (function defaults) or name -> settings."""
     if events is None or isinstance(events, Sequence) and not isinstance(events, Mapping):
@@ -207,7 +216,8 @@ def points_event(competition: Mapping[str, Any], events: Mapping[str, Mapping[st
     combined_sigma(energy_sigma, capacity_rel_std)  # validate early
     return make_event("points", competition=dict(competition), events=ev, energy_sigma=float(energy_sigma),
                       capacity_rel_std=None if capacity_rel_std is None else float(capacity_rel_std),
-                      soc_margin=float(soc_margin), dnf_points=float(dnf_points), model=model)
+                      soc_margin=float(soc_margin), dnf_points=float(dnf_points), model=model,
+                      software_limit_endurance_only=bool(software_limit_endurance_only))
 
 
 def with_event_settings(event: Event, name: str, **settings: Any) -> Event:

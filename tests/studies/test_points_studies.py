@@ -276,3 +276,16 @@ def test_sub_events_are_cached_so_a_new_reference_rescoring_does_not_resimulate(
     assert len(calls) == 1  # the second competition re-scored the cached endurance
     assert b["endurance_time_s"] == a["endurance_time_s"]
     assert b["points_endurance_if_finish"] < a["points_endurance_if_finish"]  # a faster field
+
+
+def test_a_swept_software_limit_applies_to_the_endurance_only(wr217e):
+    evs = _events()
+    evs["endurance"]["software_limit_w"] = None  # the vehicle's own (swept) limit
+    car = replace_paths(wr217e, {"power_limit.software_limit_w": 30_000.0})
+    only = points_event(COMP_DOC, evs, software_limit_endurance_only=True)(car)
+    everywhere = points_event(COMP_DOC, evs)(car)
+    rule = points_event(COMP_DOC, evs)(replace_paths(wr217e, {"power_limit.software_limit_w": None}))
+    assert only["endurance_peak_terminal_power_kw"] == pytest.approx(30.0, rel=1e-6)
+    assert only["accel_time_s"] == rule["accel_time_s"]          # accel at the rule limit
+    assert everywhere["accel_time_s"] > rule["accel_time_s"]     # not with the limit everywhere
+    assert only["endurance_time_s"] == everywhere["endurance_time_s"]
