@@ -18,7 +18,8 @@ points:
   events: [accel, skidpad, autocross, endurance]   # each run with conf/event/<name>.yaml
   event_settings: {}      # per event, over its conf/event file, e.g. {endurance: {software_limit_w: null}}
   energy_sigma: 0.05      # relative 1σ of the endurance energy need against the pack
-  capacity_rel_std: null  # cell-capacity fit's std error / value (quadrature with energy_sigma)
+  capacity_rel_std: auto  # cell-capacity fit's std error / value, in quadrature with energy_sigma;
+                          # auto: a calibrated vehicle's own fit (provenance), none for a design car
   soc_margin: 0.0         # P(finish) is of the SOC staying above min_soc + soc_margin
   dnf_points: 0.0         # endurance + efficiency points of a car that does not finish
 plots: true

@@ -102,12 +102,24 @@ def _competition_doc(cfg: DictConfig) -> dict:
     return doc
 
 
-def points_event_from_config(cfg: DictConfig):
+def _capacity_rel_std(node: dict, vehicle: Vehicle | None) -> float | None:
+    """``points.capacity_rel_std``: a number, null (none), or ``auto`` (the calibrated vehicle's
+    cell-capacity fit, from its provenance; none for a design vehicle)."""
+    from models.studies.points_metric import capacity_rel_std_from_provenance
+    v = node.get("capacity_rel_std")
+    if isinstance(v, str):
+        if v != "auto":
+            raise ValueError(f"points.capacity_rel_std = {v!r}: expected a number, null or auto")
+        return capacity_rel_std_from_provenance(vehicle) if vehicle is not None else None
+    return None if v is None else float(v)
+
+
+def points_event_from_config(cfg: DictConfig, vehicle: Vehicle | None = None):
     """The ``points`` event of ``study.metric=points``: the competition group and ``points``."""
     from models.studies.points_metric import points_event
     node = _points_settings(cfg)
     return points_event(_competition_doc(cfg), node["events"], energy_sigma=float(node.get("energy_sigma", 0.05)),
-                        capacity_rel_std=node.get("capacity_rel_std"),
+                        capacity_rel_std=_capacity_rel_std(node, vehicle),
                         soc_margin=float(node.get("soc_margin", 0.0)),
                         dnf_points=float(node.get("dnf_points", 0.0)), model=cfg.model,
                         software_limit_endurance_only=bool(
@@ -170,7 +182,7 @@ def _architecture(cfg, vehicle, event, cache, out, plots):
     summary_points = {}
     if _metric(cfg) == "points":
         from models.studies.architecture import add_points
-        table = add_points(table, cars, points_event_from_config(cfg), cache=cache,
+        table = add_points(table, cars, event, cache=cache,
                            reference=cfg.study.reference, progress=cfg.progress)
         summary_points = {"points": dict(zip(table["label"], table["points"], strict=True))}
     write_table(table, out, "architecture")
@@ -278,10 +290,10 @@ def _endurance_points(cfg: DictConfig, vehicle: Vehicle, cache) -> dict:
         for name in others:
             summaries[name] = {k[len(name) + 1:]: v for k, v in m.items() if k.startswith(f"{name}_")}
     return {"competition": competition_from_dict(comp_doc), "other_summaries": summaries,
-            "sigma": combined_sigma(float(node.get("energy_sigma", 0.05)), node.get("capacity_rel_std")),
+            "sigma": combined_sigma(float(node.get("energy_sigma", 0.05)), _capacity_rel_std(node, vehicle)),
             "soc_margin": float(node.get("soc_margin", 0.0)), "dnf_points": float(node.get("dnf_points", 0.0)),
             "event": points_event(comp_doc, node["events"], energy_sigma=float(node.get("energy_sigma", 0.05)),
-                                  capacity_rel_std=node.get("capacity_rel_std"),
+                                  capacity_rel_std=_capacity_rel_std(node, vehicle),
                                   soc_margin=float(node.get("soc_margin", 0.0)),
                                   dnf_points=float(node.get("dnf_points", 0.0)), model=cfg.model),
             "cache": cache}
@@ -300,7 +312,7 @@ def run_study(cfg: DictConfig, out_dir: Path) -> dict:
     if name not in STUDIES:
         raise ValueError(f"study.name = {name!r}: expected one of {sorted(STUDIES)}")
     vehicle = vehicle_from_config(cfg.vehicle)
-    event = (points_event_from_config(cfg) if _metric(cfg) == "points"
+    event = (points_event_from_config(cfg, vehicle) if _metric(cfg) == "points"
              else event_from_config(cfg.event, model=cfg.model))
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))

@@ -65,6 +65,20 @@ def combined_sigma(energy_sigma: float, capacity_rel_std: float | None = None) -
     return math.hypot(*parts)
 
 
+def capacity_rel_std_from_provenance(vehicle: Vehicle) -> float | None:
+    """Relative std error of the cell-capacity fit of a calibrated vehicle (its ``provenance``
+    ``fits["accumulator.cell_capacity_ah"]``, when applied with a finite std error), else None."""
+    fits = (vehicle.provenance or {}).get("fits") or {}
+    rec = fits.get("accumulator.cell_capacity_ah") if isinstance(fits, Mapping) else None
+    if not isinstance(rec, Mapping) or rec.get("applied") is False:
+        return None
+    value, se = rec.get("value"), rec.get("std_error")
+    if not isinstance(value, (int, float)) or not isinstance(se, (int, float)) or not value > 0:
+        return None
+    rel = float(se) / float(value)
+    return rel if math.isfinite(rel) and rel >= 0 else None
+
+
 def finish_probability(soc_start: float, soc_lowest: float, soc_floor: float, sigma: float) -> float:
     """P(the pack lasts the endurance): Phi((a / u - 1) / sigma), u = soc_start - soc_lowest (the
     charge the run takes, fraction of capacity), a = soc_start - soc_floor (what the pack may
@@ -230,6 +244,6 @@ def with_event_settings(event: Event, name: str, **settings: Any) -> Event:
     return make_event("points", **{**dict(event.settings), "events": events})
 
 
-__all__ = ["DEFAULT_EVENTS", "with_event_settings", "HIGHER_IS_BETTER", "higher_is_better", "combined_sigma",
-           "finish_probability", "expected_points", "score", "points_metrics", "points_metrics_cached",
-           "points_event"]
+__all__ = ["DEFAULT_EVENTS", "HIGHER_IS_BETTER", "with_event_settings", "capacity_rel_std_from_provenance",
+           "higher_is_better", "combined_sigma", "finish_probability", "expected_points", "score",
+           "points_metrics", "points_metrics_cached", "points_event"]

@@ -289,3 +289,23 @@ def test_a_swept_software_limit_applies_to_the_endurance_only(wr217e):
     assert only["accel_time_s"] == rule["accel_time_s"]          # accel at the rule limit
     assert everywhere["accel_time_s"] > rule["accel_time_s"]     # not with the limit everywhere
     assert only["endurance_time_s"] == everywhere["endurance_time_s"]
+
+
+def test_capacity_fit_uncertainty_widens_the_finish_risk(wr217e):
+    import dataclasses
+
+    from models.studies.points_metric import capacity_rel_std_from_provenance, combined_sigma
+    cal = dataclasses.replace(wr217e, provenance={"fits": {"accumulator.cell_capacity_ah": {
+        "value": 3.0, "std_error": 0.12, "applied": True, "status": "ok"}}})
+    assert capacity_rel_std_from_provenance(cal) == pytest.approx(0.04)
+    assert capacity_rel_std_from_provenance(wr217e) is None
+    not_applied = dataclasses.replace(wr217e, provenance={"fits": {"accumulator.cell_capacity_ah": {
+        "value": 3.0, "std_error": 0.12, "applied": False}}})
+    assert capacity_rel_std_from_provenance(not_applied) is None
+    assert combined_sigma(0.03, 0.04) == pytest.approx(0.05)
+    m0 = points_event(COMP_DOC, _events(), energy_sigma=0.03)(wr217e)
+    m1 = points_event(COMP_DOC, _events(), energy_sigma=0.03, capacity_rel_std=0.04)(wr217e)
+    acc = wr217e.accumulator
+    assert m1["p_finish"] == pytest.approx(finish_probability(acc.initial_soc, m1["endurance_soc_min"],
+                                                              acc.min_soc, 0.05))
+    assert m1["p_finish"] < m0["p_finish"]  # the pack ends above its floor: more spread, more risk
