@@ -31,14 +31,28 @@ class ArrowBody:
     each row and the problems found (a truncated last row)."""
 
     def __init__(self, columns: dict[str, pa.ChunkedArray], lines: np.ndarray, problems: list[Problem],
-                 cast: dict[str, np.ndarray | None]):
+                 cast: dict[str, np.ndarray | None], n_fields: int = 0):
         self._columns = columns
+        self.n_fields = n_fields  # fields per row, a trailing delimiter's empty field included
         self._cast = cast  # name -> float64 values, None where the cell strings need the string path
         self.lines = lines
         self.problems = problems
 
     def __len__(self) -> int:
         return len(self.lines)
+
+    def values(self, name: str) -> np.ndarray | None:
+        """float64 values of a column whose every non-empty cell is a finite number, else None."""
+        return self._cast[name]
+
+    def arrow_strings(self, name: str) -> pa.ChunkedArray | None:
+        """The Arrow string cells of a column (null = empty), None if they were let go."""
+        return self._columns.get(name)
+
+    def numbers(self, name: str, decimal: str = ".") -> np.ndarray | None:
+        """:func:`time_numbers` of a column whose strings were kept."""
+        col = self._columns.get(name)
+        return None if col is None else time_numbers(col, decimal)
 
     def strings(self, name: str) -> pd.Series:
         """The cells of one column as strings ("" for an empty cell), as the string path has them.
@@ -115,16 +129,36 @@ def _cast(col: pa.ChunkedArray, decimal: str) -> np.ndarray | None:
     return np.ascontiguousarray(v, dtype=np.float64)
 
 
+def time_numbers(col: pa.ChunkedArray, decimal: str = ".") -> np.ndarray | None:
+    """float64 of the cells of a time column, white space around them stripped, when every one
+    is a plain finite number (Arrow's parse, as for the value columns), else None: the caller
+    parses the strings (``text_time.parse_numeric_time``), which names the first bad cell."""
+    col = pc.utf8_trim_whitespace(col)
+    if decimal == ",":
+        col = pc.replace_substring(col, ",", ".")
+    try:
+        v = pc.cast(col, pa.float64())
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
+        return None
+    if v.null_count:
+        return None
+    out = np.ascontiguousarray(v.to_numpy(), dtype=np.float64)
+    return out if np.isfinite(out).all() else None
+
+
 def read_body(text: str | None, names: list[str], first_line: int, file: str, delimiter: str = ",", quote: str = '"',
               comment: str | None = None, decimal: str = ".", data=None,
-              keep_strings: set[str] | None = None, data_start: int = 0) -> ArrowBody | None:
+              keep_strings: set[str] | None = None, data_start: int = 0,
+              n_fields: int | None = None) -> ArrowBody | None:
     """The data block ``text`` (``first_line``: 1-based file line of its first line) read with
     Arrow, or None when the block needs the string path (see the module docstring). ``data``:
     the same block as UTF-8 bytes, if the caller has them (else ``text`` is encoded).
     ``keep_strings``: when given, the Arrow strings of a column that cast to float64 are let go
     as soon as it is cast (memory: a long session's string table is larger than the file),
     except for these columns (the time column, parsed from its text). ``text`` None: the block
-    is ``data[data_start:]`` of the file's UTF-8 bytes ``data`` (no str copy of a long body)."""
+    is ``data[data_start:]`` of the file's UTF-8 bytes ``data`` (no str copy of a long body).
+    ``n_fields``: the row width of the block before this one (``readers.text_blocks``); a block
+    whose first row is not as wide needs the string path, as the whole body would."""
     buf = None
     if text is None:
         buf, start = data, data_start
@@ -146,7 +180,7 @@ def read_body(text: str | None, names: list[str], first_line: int, file: str, de
     if not head:
         return None
     n = len(next(csv.reader([head], delimiter=delimiter, quotechar=quote)))
-    if n < k:
+    if n < k or (n_fields is not None and n != n_fields):
         return None
     if data is None and text is not None:
         data = text.encode("utf-8")
@@ -207,4 +241,4 @@ def read_body(text: str | None, names: list[str], first_line: int, file: str, de
         columns = {name: col.take(idx) for name, col in columns.items()}
         cast = {name: (None if v is None else v[keep]) for name, v in cast.items()}
         lines = lines[keep]
-    return ArrowBody(columns, lines, problems, cast)
+    return ArrowBody(columns, lines, problems, cast, n)

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from ingest.problems import Problem, error
-from ingest.readers import text_time
+from ingest.readers import text_blocks, text_time
 from ingest.readers.arrow_body import ArrowBody, read_body
 from ingest.readers.base import RawTable
 from ingest.readers.text_decode import decode_text
@@ -153,11 +153,23 @@ def _next_nonblank(lines: list[str], i: int) -> int:
     return i
 
 
-def read_delimited(path, profile, file: str) -> RawTable:
-    """Read one delimited text log as its profile lays it out (see module docstring)."""
+def read_delimited(path, profile, file: str, block_bytes: int | None = None) -> RawTable:
+    """Read one delimited text log as its profile lays it out (see module docstring). A file
+    larger than ``block_bytes`` (default ``text_blocks.BLOCK_BYTES``) whose body suits the fast
+    path is read block by block (``readers.text_blocks``: memory bounded by a block, not the
+    session), with the same result as reading it whole."""
     opts = getattr(profile, "text", None) or PRESETS[profile.format]
     topts: TimeOptions = getattr(profile, "time", None) or TimeOptions(sources=(profile.time_source,)
                                                                         if profile.time_source else ())
+    block_bytes = text_blocks.BLOCK_BYTES if block_bytes is None else block_bytes
+    try:
+        size = path.stat().st_size
+    except OSError:
+        size = 0  # the whole-file read below names the error
+    if size > block_bytes:
+        tab = _read_by_blocks(path, profile, file, opts, topts, block_bytes)
+        if tab is not None:
+            return tab
     try:
         raw = path.read_bytes()
     except OSError as exc:
@@ -170,14 +182,74 @@ def read_delimited(path, profile, file: str) -> RawTable:
         encoding_bytes_match = encoding == "utf-8"
     # only the head of the file is split into lines (preamble, header, units): a list of every
     # line of a long session cost more memory than the file itself (bench/bench_ingest_memory.py)
+    lines, more = _head_lines(text, opts)
+    ends_with_newline = text.endswith("\n")
+    if "\r" in text:
+        lines = [ln.removesuffix("\r") for ln in lines]
+    head = _parse_head(lines, more, opts, topts, profile, file, encoding)
+    body_start = head.body_start
+    body_bytes, body_at = None, 0
+    body = None
+    if body_start < len(lines) and "\r" not in text:  # the same string, sliced: no join of every line
+        at = sum(len(ln) + 1 for ln in lines[:body_start])
+        if encoding_bytes_match:  # the fast path reads the file's own bytes: no str copy of the body
+            body_bytes, body_at = raw, len(text[:at].encode("utf-8"))
+        else:
+            body = text[at:]
+    else:  # lone CRs kept inside lines (or no body): every line, as before
+        every = [ln.removesuffix("\r") for ln in text.split("\n")]
+        if every and every[-1] == "":
+            every.pop()
+        body = "\n".join(every[body_start:]) + ("\n" if ends_with_newline else "")
+        del every
+    del text  # the body is its own string (or the file's bytes) now
+    if body_bytes is None:
+        del raw
+    names = head.names
+    arrow = read_body(body, names, body_start + 1, file, head.delim, opts.quote, opts.comment, opts.decimal,
+                      body_bytes, keep_strings=_time_columns(topts, names), data_start=body_at)
+    block: ArrowBody | _StringBlock
+    if arrow is None:  # the string path: ragged rows, comments, stray spaces or quotes, ...
+        if body is None:
+            assert body_bytes is not None  # no body string only when the file's own bytes are the body
+            body = body_bytes[body_at:].decode("utf-8")
+        df, rowlines, bprob = parse_fields_body(body, names, body_start + 1, file, head.delim, opts.quote,
+                                                opts.comment)
+        block = _StringBlock(df, rowlines, bprob)
+    else:
+        block = arrow
+    del body, body_bytes
+    return _table(block, head, opts, topts, profile, file)
+
+
+class _Head:
+    """What the rows above the data say: delimiter, column names and units, metadata, the
+    0-based index of the first body line, problems found."""
+
+    def __init__(self, delim: str, names: list[str], units: list[str], meta: dict, problems: list[Problem],
+                 body_start: int):
+        self.delim, self.names, self.units, self.meta = delim, names, units, meta
+        self.problems, self.body_start = problems, body_start
+
+
+def _head_lines(text: str, opts) -> tuple[list[str], bool]:
+    """The first lines of ``text`` (preamble, header, units) and whether more follow."""
     head_n = opts.skip_rows + 2 * MAX_HEADER_LINES + 16
     lines = text.split("\n", head_n)
     more = len(lines) > head_n
     if more or (lines and lines[-1] == ""):  # the unsplit rest, or the empty string after the last newline
         lines.pop()
-    ends_with_newline = text.endswith("\n")
-    if "\r" in text:
-        lines = [ln.removesuffix("\r") for ln in lines]
+    return lines, more
+
+
+def _time_columns(topts: TimeOptions, names: list[str]) -> set[str]:
+    """Columns whose cells are kept as text (the time column, parsed from its strings)."""
+    return set() if topts.none else {c for c in (resolve_column(s, names) for s in (topts.sources or ("#1",)))
+                                     if c is not None}
+
+
+def _parse_head(lines: list[str], more: bool, opts, topts: TimeOptions, profile, file: str, encoding: str) -> _Head:
+    head_n = opts.skip_rows + 2 * MAX_HEADER_LINES + 16
     start = min(opts.skip_rows, len(lines))
     first = _next_nonblank(lines, start)
     if first >= len(lines) and more:
@@ -223,44 +295,44 @@ def read_delimited(path, profile, file: str) -> RawTable:
                 units[k] = m.group(2).strip()
     for _ in range(opts.skip_after_header):
         j = _next_nonblank(lines, j) + 1
-    body_start = j
-    body_bytes, body_at = None, 0
-    body = None
-    if body_start < len(lines) and "\r" not in text:  # the same string, sliced: no join of every line
-        at = sum(len(ln) + 1 for ln in lines[:body_start])
-        if encoding_bytes_match:  # the fast path reads the file's own bytes: no str copy of the body
-            body_bytes, body_at = raw, len(text[:at].encode("utf-8"))
-        else:
-            body = text[at:]
-    else:  # lone CRs kept inside lines (or no body): every line, as before
-        every = [ln.removesuffix("\r") for ln in text.split("\n")]
-        if every and every[-1] == "":
-            every.pop()
-        body = "\n".join(every[body_start:]) + ("\n" if ends_with_newline else "")
-        del every
-    del text  # the body is its own string (or the file's bytes) now
-    if body_bytes is None:
-        del raw
-    keep = set() if topts.none else {c for c in (resolve_column(s, names) for s in (topts.sources or ("#1",)))
-                                      if c is not None}
-    arrow = read_body(body, names, body_start + 1, file, delim, opts.quote, opts.comment, opts.decimal, body_bytes,
-                      keep_strings=keep, data_start=body_at)
-    block: ArrowBody | _StringBlock
-    if arrow is None:  # the string path: ragged rows, comments, stray spaces or quotes, ...
-        if body is None:
-            assert body_bytes is not None  # no body string only when the file's own bytes are the body
-            body = body_bytes[body_at:].decode("utf-8")
-        df, rowlines, bprob = parse_fields_body(body, names, body_start + 1, file, delim, opts.quote, opts.comment)
-        block = _StringBlock(df, rowlines, bprob)
-    else:
-        block = arrow
+    return _Head(delim, names, units, meta, problems, j)
+
+
+def _read_by_blocks(path, profile, file: str, opts, topts: TimeOptions, block_bytes: int) -> RawTable | None:
+    """The file read block by block (``readers.text_blocks``), or None when it needs the
+    whole-file read (not UTF-8, lone carriage returns, comments, ragged rows, a header that
+    does not fit the head, ...): that read gives the same table and the same problems."""
+    try:
+        got = text_blocks.read_head(path, opts.encoding, opts.skip_rows + 2 * MAX_HEADER_LINES + 16)
+    except OSError:
+        return None
+    if got is None:
+        return None
+    lines, more = _head_lines(got.text, opts)
+    head = _parse_head(lines, more, opts, topts, profile, file, got.encoding)
+    if head.body_start >= len(lines):
+        return None
+    try:
+        block = text_blocks.read_body_blocks(path, got.line_offset(head.body_start), head.body_start + 1,
+                                             block_bytes, head.names, file, head.delim, opts.quote, opts.comment,
+                                             opts.decimal, _time_columns(topts, head.names))
+    except OSError:
+        return None
+    if block is None:
+        return None
+    return _table(block, head, opts, topts, profile, file)
+
+
+def _table(block, head: _Head, opts, topts: TimeOptions, profile, file: str) -> RawTable:
+    """The data rows of ``block`` (string, Arrow or blocked body) as the reader's table."""
+    names, meta, problems = head.names, head.meta, list(head.problems)
     rowlines = block.lines
     problems += block.problems
-    unit_of = dict(zip(names, units, strict=True))
+    unit_of = dict(zip(names, head.units, strict=True))
     meta["columns"] = list(names)
     if len(block) == 0:  # ingest reports "no samples"; the reasons found (rows skipped) are kept
         problems.append(Problem("warning", "no_data_rows", "no usable data row after the header", file=file,
-                                row=body_start, row_kind="line"))
+                                row=head.body_start, row_kind="line"))
         empty = np.zeros(0)
         return RawTable(time=empty, time_name="time", time_unit="s", columns={n: empty for n in names},
                         units={n: unit_of.get(n) or None for n in names}, rows=np.zeros(0, np.int64),
@@ -281,8 +353,9 @@ def read_delimited(path, profile, file: str) -> RawTable:
                         f"{profile.name!r}, {profile.path}; columns: {', '.join(names)})", file=file,
                         channel=cands[0])
         tname_out = tcol
-        tres = _parse_time(block.strings(tcol), rowlines, topts, unit_of.get(tcol) or None, opts.decimal, profile,
-                           file, tcol)
+        numbers = getattr(block, "numbers", None)
+        tres = _parse_time(lambda: block.strings(tcol), rowlines, topts, unit_of.get(tcol) or None, opts.decimal,
+                           profile, file, tcol, numbers(tcol, opts.decimal) if numbers else None)
         t, note, tunit = tres.seconds, tres.note, "s"
         meta.update(tres.meta)
         problems += tres.problems
@@ -312,16 +385,18 @@ class _StringBlock:
         return numeric_columns(self.df, names, self.lines, file, decimal, text_columns)
 
 
-def _parse_time(values: pd.Series, lines, topts: TimeOptions, file_unit: str | None, decimal: str, profile,
-                file: str, channel: str) -> text_time.TimeColumn:
+def _parse_time(strings, lines, topts: TimeOptions, file_unit: str | None, decimal: str, profile,
+                file: str, channel: str, numbers: np.ndarray | None = None) -> text_time.TimeColumn:
+    """``strings``: a function giving the time cells as strings (called only when needed);
+    ``numbers``: the cells as float64 if they are all plain finite numbers (else None)."""
     if topts.format == "number":
         unit = topts.unit or file_unit or "s"
-        res = text_time.parse_numeric_time(values, lines, unit, topts.epoch, decimal, file, channel)
+        res = text_time.parse_numeric_time(strings, lines, unit, topts.epoch, decimal, file, channel, numbers)
         if not (topts.unit or file_unit):
             res.problems.append(Problem("info", "time_unit_assumed", "time unit not given (units row or time.unit): "
                                         "seconds assumed", file=file, channel=channel))
     else:
-        res = text_time.parse_datetime_time(values, lines, topts.format, topts.timezone, file, channel)
+        res = text_time.parse_datetime_time(strings(), lines, topts.format, topts.timezone, file, channel)
     if topts.restarts == "accumulate":
         res.seconds, m, p = text_time.accumulate_restarts(res.seconds, lines, file, channel)
         res.meta.update(m)

@@ -86,20 +86,33 @@ def _bad_cell(values: pd.Series, ok: np.ndarray, lines, what: str, file: str, ch
                  row=int(lines[i]), row_kind="line")
 
 
-def parse_numeric_time(values: pd.Series, lines, unit: str, epoch: str, decimal: str, file: str,
-                       channel: str) -> TimeColumn:
-    """Numbers in ``unit``; an epoch (declared, or auto: >= 1e9 s) keeps ``start_time_ns`` exactly."""
-    s = values.str.strip()
-    if decimal == ",":
-        s = s.str.replace(",", ".", regex=False)
-    v = pd.to_numeric(s, errors="coerce").to_numpy(dtype=np.float64)
-    ok = np.isfinite(v)
-    if not ok.all():
-        raise _bad_cell(values, ok, lines, f"a number in {unit}", file, channel)
+def parse_numeric_time(values, lines, unit: str, epoch: str, decimal: str, file: str,
+                       channel: str, numbers: np.ndarray | None = None) -> TimeColumn:
+    """Numbers in ``unit``; an epoch (declared, or auto: >= 1e9 s) keeps ``start_time_ns`` exactly.
+    ``values``: the cells as strings (a Series, or a function giving it, called only when the
+    strings are needed); ``numbers``: the same cells already read as float64, every one finite
+    (``arrow_body.time_numbers``), if the caller has them."""
+    strings = values if callable(values) else (lambda: values)
+    s = None
+    if numbers is None:
+        values = strings()
+        s = values.str.strip()
+        if decimal == ",":
+            s = s.str.replace(",", ".", regex=False)
+        v = pd.to_numeric(s, errors="coerce").to_numpy(dtype=np.float64)
+        ok = np.isfinite(v)
+        if not ok.all():
+            raise _bad_cell(values, ok, lines, f"a number in {unit}", file, channel)
+    else:
+        v = numbers
     scale = _to_seconds_scale(unit, file, channel)
     is_epoch = epoch == "true" or (epoch == "auto" and len(v) and abs(v[0] * scale) >= EPOCH_MIN_S)
     if not is_epoch:
         return TimeColumn(seconds=v * scale, note=f"{unit} -> s" if scale != 1.0 else "")
+    if s is None:
+        s = strings().str.strip()
+        if decimal == ",":
+            s = s.str.replace(",", ".", regex=False)
     exact = exact_ns(s, unit)
     meta: dict = {"time_epoch_unit": unit}
     problems = []

@@ -1,0 +1,161 @@
+"""Block-by-block reading of a long text log (readers.text_blocks) gives exactly what reading
+the file whole gives: values, file lines, problems (with the FILE line of a bad cell in the
+middle of a block, never the block's line), metadata, errors, and the processed Parquet.
+
+Every fast-path case of ``test_text_fastpath`` is read with blocks of a few bytes (a block per
+row or less) and compared with the whole-file read; a longer log with faults in the middle of
+blocks is checked against lines counted independently; a test day is ingested both ways.
+"""
+import codecs
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from ingest import ingest_testday
+from ingest.problems import IngestError
+from ingest.profiles import load_profile
+from ingest.readers import delimited, text_blocks
+from tests.ingest.conftest import dyno_entry, dyno_frame, write_testday
+from tests.ingest.test_text_fastpath import CASES, PROFILES, _assert_same, _bodies, profile_dir  # noqa: F401
+
+WHOLE = 1 << 40  # a block size no test file reaches: the whole-file read
+
+
+def _read(path, prof, block_bytes, monkeypatch=None):
+    """(table or IngestError, whether the block path returned the table)."""
+    used = []
+    real = text_blocks.read_body_blocks
+
+    def spy(*a, **k):
+        r = real(*a, **k)
+        used.append(r is not None)
+        return r
+
+    if monkeypatch is not None:
+        monkeypatch.setattr(text_blocks, "read_body_blocks", spy)
+    try:
+        return delimited.read_delimited(path, prof, path.name, block_bytes=block_bytes), any(used)
+    except IngestError as exc:
+        return exc, any(used)
+    finally:
+        if monkeypatch is not None:
+            monkeypatch.setattr(text_blocks, "read_body_blocks", real)
+
+
+@pytest.mark.parametrize("block_bytes", [1, 7, 40])
+@pytest.mark.parametrize("pname,header,case", CASES)
+def test_blocks_equal_whole_file(pname, header, case, block_bytes, profile_dir, tmp_path, monkeypatch):  # noqa: F811
+    d = PROFILES[pname].get("text", {}).get("delimiter", ",")
+    dec = PROFILES[pname].get("text", {}).get("decimal", ".")
+    names = {"duplicate_names": ["t", "a", "a", "c"], "non_ascii_names": ["t", "Öl °C", "b µs", "c"]}.get(
+        header, ["t", "a", "b", "c"])
+    path = tmp_path / "log.csv"
+    path.write_bytes((d.join(names) + "\n" + _bodies(d, dec)[case]).encode("utf-8"))
+    prof = load_profile(pname, profile_dir)
+    blocked, used = _read(path, prof, block_bytes, monkeypatch)
+    whole, _ = _read(path, prof, WHOLE)
+    _assert_same(blocked, whole)
+    if case in ("clean", "blank_lines", "leading_blank_lines", "trailing_delimiter", "crlf", "text_column",
+                "epoch", "cell 'abc'", "no_final_newline", "truncated_empty"):
+        assert used, "a clean body should be read block by block"
+    if case in ("extra_field", "short_row", "space_after_delimiter"):
+        assert not used
+
+
+def _long_log(tmp_path, n=3000, crlf=False, bom=False, bad_cell_at=None, bad_time_at=None, blank_at=()):
+    """A units-row log of ``n`` rows; returns (path, file line of each data row, rows as str)."""
+    nl = "\r\n" if crlf else "\n"
+    head = ["Session,long", "", "t,speed,temp,mode", "s,km/h,C,"]
+    out, lines, rows = list(head), [], []
+    for i in range(n):
+        if i in blank_at:
+            out.append("")
+        r = [f"{i * 0.01:.2f}", f"{50 + 10 * np.sin(i / 50):.4f}", f"{20 + i * 1e-3:.3f}", str(i % 3)]
+        if i == bad_cell_at:
+            r[1] = "ERR"
+        if i == bad_time_at:
+            r[0] = "12:00"
+        out.append(",".join(r))
+        lines.append(len(out))  # 1-based file line of this row
+        rows.append(r)
+    path = tmp_path / "long.csv"
+    path.write_bytes((codecs.BOM_UTF8 if bom else b"") + (nl.join(out) + nl).encode("utf-8"))
+    return path, np.array(lines), rows
+
+
+@pytest.fixture(scope="module")
+def units_profile(tmp_path_factory):
+    d = tmp_path_factory.mktemp("profiles")
+    (d / "units_row.yaml").write_text("name: units_row\nformat: csv\ntext: {units: row, header: {first_cell: t}}\n"
+                                      "time: {source: t}\n", encoding="utf-8")
+    return load_profile("units_row", d)
+
+
+@pytest.mark.parametrize("crlf,bom", [(False, False), (True, False), (False, True)])
+def test_bad_cell_mid_block_names_the_file_line(tmp_path, units_profile, crlf, bom, monkeypatch):
+    n, bad = 3000, 1777
+    path, lines, rows = _long_log(tmp_path, n, crlf=crlf, bom=bom, bad_cell_at=bad, blank_at=(500, 2500))
+    tab, used = _read(path, units_profile, 4096, monkeypatch)
+    assert used and path.stat().st_size > 10 * 4096  # many blocks, the bad row inside one of them
+    whole, _ = _read(path, units_profile, WHOLE)
+    _assert_same(tab, whole)
+    np.testing.assert_array_equal(tab.rows, lines)
+    np.testing.assert_array_equal(tab.time, [float(r[0]) for r in rows])
+    expect = np.array([np.nan if i == bad else float(r[1]) for i, r in enumerate(rows)])
+    np.testing.assert_array_equal(tab.columns["speed"], expect)
+    (p,) = [p for p in tab.problems if p.code == "non_numeric"]
+    assert (p.channel, p.row, p.row_kind, p.file) == ("speed", int(lines[bad]), "line", "long.csv")
+    assert "'ERR'" in p.message
+    assert tab.units["speed"] == "km/h" and tab.meta["encoding"] == ("utf-8-sig" if bom else "utf-8")
+
+
+def test_bad_time_mid_block_names_the_file_line(tmp_path, units_profile, monkeypatch):
+    path, lines, _ = _long_log(tmp_path, 3000, bad_time_at=2222)
+    err, used = _read(path, units_profile, 4096, monkeypatch)
+    assert used and isinstance(err, IngestError)
+    assert (err.problem.code, err.problem.row, err.problem.channel) == ("bad_time", int(lines[2222]), "t")
+    whole, _ = _read(path, units_profile, WHOLE)
+    _assert_same(err, whole)
+
+
+def test_ragged_row_mid_file_falls_back_to_the_whole_file(tmp_path, units_profile, monkeypatch):
+    path, lines, rows = _long_log(tmp_path, 3000)
+    text = path.read_text().split("\n")
+    text[lines[2000] - 1] += ",9"  # an over-wide row in a late block
+    path.write_text("\n".join(text))
+    tab, used = _read(path, units_profile, 4096, monkeypatch)
+    assert not used
+    whole, _ = _read(path, units_profile, WHOLE)
+    _assert_same(tab, whole)
+    assert any(p.code == "extra_fields" or p.row == int(lines[2000]) for p in tab.problems)
+
+
+def test_latin1_file_falls_back_to_the_whole_file(tmp_path, units_profile, monkeypatch):
+    path, _, _ = _long_log(tmp_path, 3000)
+    data = path.read_bytes().replace(b"temp,", "temp°,".encode("latin-1"), 1)
+    path.write_bytes(data)
+    tab, used = _read(path, units_profile, 4096, monkeypatch)
+    assert not used and tab.meta["encoding"] == "cp1252"
+    whole, _ = _read(path, units_profile, WHOLE)
+    _assert_same(tab, whole)
+
+
+def test_parquet_identical_between_block_and_whole_file_reads(tmp_path, monkeypatch):
+    df = dyno_frame(n=4000)
+    tables = []
+    for block_bytes in (WHOLE, 2048):
+        root = tmp_path / f"b{block_bytes}"
+        day = write_testday(root / "day", [dyno_entry("dyno.csv", "dyno1")], testday="day_blocks")
+        df.to_csv(day / "dyno.csv", index=False)
+        monkeypatch.setattr(text_blocks, "BLOCK_BYTES", block_bytes)
+        res = ingest_testday(day, root / "processed", root / "catalog.duckdb")
+        assert res.ok, res.summary()
+        (run,) = res.runs
+        tables.append(pq.read_table(run.parquet))
+    assert (day / "dyno.csv").stat().st_size > 20 * 2048
+    whole, blocked = tables
+    assert whole.schema.equals(blocked.schema, check_metadata=True)
+    assert whole.equals(blocked)
+    np.testing.assert_array_equal(blocked.column("shaft_torque_nm").to_numpy(),
+                                  df["shaft_torque_nm"].to_numpy())
