@@ -29,7 +29,7 @@ from ingest.problems import Problem
 from ingest.readers.arrow_body import ArrowBody, read_body, time_numbers
 from ingest.readers.textcsv import numeric_columns
 
-BLOCK_BYTES = 1 << 24  # bytes of body per block (Arrow parses a block on both cores)
+BLOCK_BYTES = 1 << 22  # bytes of body per block: larger blocks raised the peak (bench), not the speed
 HEAD_BYTES = 1 << 20  # first read for the preamble, header and units rows
 MAX_HEAD_BYTES = 1 << 26  # a head this long without its lines: read the file whole
 UTF8 = ("utf-8", "utf8")
@@ -90,33 +90,82 @@ def read_head(path: Path, declared: str, head_n: int) -> Head | None:
 
 
 class BlockedBody:
-    """Data rows read block by block, behind ``arrow_body.ArrowBody``'s interface: per column a
-    list of pieces, one per block, each (float64 values or None, Arrow strings or None)."""
+    """Data rows read block by block, behind ``arrow_body.ArrowBody``'s interface. Columns that
+    cast to float64 in every block are filled into one array each, allocated once for the rows
+    the file's size predicts (grown if needed): many small pieces joined at the end left the
+    heap fragmented, RSS well above the data. A column with a block that did not cast keeps
+    its pieces, one per block (float64 values or None, Arrow strings or None)."""
 
-    def __init__(self, names: list[str], keep_strings: set[str]):
-        self._names, self._keep = list(names), set(keep_strings)
-        self._pieces: dict[str, list[tuple[np.ndarray | None, pa.ChunkedArray | None]]] = {n: [] for n in names}
-        self._lines: list[np.ndarray] = []
+    def __init__(self, names: list[str], keep_strings: set[str], body_bytes: int):
+        self._names, self._keep, self._body_bytes = list(names), set(keep_strings), body_bytes
+        self._filled: dict[str, np.ndarray] = {}  # column -> values of the rows so far (and room)
+        self._pieces: dict[str, list[tuple[np.ndarray | None, pa.ChunkedArray | None]]] = {}
+        self._lines = np.zeros(0, np.int64)
+        self._n = 0
+        self._seen_bytes = 0
         self.problems: list[Problem] = []
-        self.lines = np.zeros(0, np.int64)
+        self.lines = self._lines
 
-    def add(self, block: ArrowBody) -> None:
-        """Keep the float64 values of a block's columns; strings only where needed."""
+    def _room(self, rows: int) -> None:
+        """Capacity for ``rows`` more rows: the rows per byte seen so far times the bytes left."""
+        need = self._n + rows
+        if need <= len(self._lines):
+            return
+        per_byte = need / max(self._seen_bytes, 1)
+        cap = max(need, int(per_byte * self._body_bytes * 1.02) + 16, int(len(self._lines) * 1.25))
+        for name, v in [("", self._lines), *self._filled.items()]:
+            grown = np.empty(cap, v.dtype)
+            grown[:self._n] = v[:self._n]
+            if name:
+                self._filled[name] = grown
+            else:
+                self._lines = grown
+            del v, grown
+
+    def add(self, block: ArrowBody, nbytes: int) -> None:
+        """Copy a block's float64 columns into place; strings only where needed. ``nbytes``:
+        the block's size in the file."""
+        k, a = len(block), self._n
+        self._seen_bytes += nbytes
+        self._room(k)
+        self._lines[a:a + k] = block.lines
         for name in self._names:
             v = block.values(name)
             s = block.arrow_strings(name) if (v is None or name in self._keep) else None
-            self._pieces[name].append((v, s))
-        self._lines.append(block.lines)
+            if name in self._pieces:
+                self._pieces[name].append((v, s))
+            elif v is not None and s is None:
+                if name not in self._filled:  # the first block (every block has every column)
+                    self._filled[name] = np.empty(len(self._lines))
+                self._filled[name][a:a + k] = v
+            else:  # strings needed: this column keeps a piece per block from here on
+                first = self._filled.pop(name, None)
+                self._pieces[name] = ([(first[:a].copy(), None)] if a else []) + [(v, s)]
+                del first
+        self._n += k
         self.problems += block.problems
 
     def finish(self) -> None:
-        self.lines = np.concatenate(self._lines) if self._lines else np.zeros(0, np.int64)
-        self._lines = []
+        """Cut the columns to the rows read (a copy only if much room was left)."""
+        n = self._n
+        waste = len(self._lines) > 1.1 * n + 1024
+        self._lines = self._lines[:n].copy() if waste else self._lines[:n]
+        self.lines = self._lines
+        for name in list(self._filled):
+            v = self._filled.pop(name)
+            self._filled[name] = v[:n].copy() if waste else v[:n]
+            del v
+        for name in self._names:
+            if name not in self._filled and name not in self._pieces:
+                self._filled[name] = np.zeros(0)
 
     def __len__(self) -> int:
-        return len(self.lines)
+        return self._n
 
     def _arrow(self, name: str) -> pa.ChunkedArray:
+        if name in self._filled:
+            return pa.chunked_array([pa.array([None if np.isnan(x) else repr(float(x)) for x in self._filled[name]],
+                                              pa.string())])
         chunks = []
         for v, s in self._pieces[name]:
             if s is None:  # written back from float64 (shortest round-trip form), as ArrowBody.strings
@@ -131,7 +180,7 @@ class BlockedBody:
 
     def numbers(self, name: str, decimal: str = ".") -> np.ndarray | None:
         """``arrow_body.time_numbers`` of a column whose strings were kept in every block."""
-        if any(s is None for _, s in self._pieces[name]):
+        if name in self._filled or any(s is None for _, s in self._pieces[name]):
             return None
         return time_numbers(self._arrow(name), decimal)
 
@@ -140,9 +189,12 @@ class BlockedBody:
         cols: dict[str, np.ndarray] = {}
         problems: list[Problem] = []
         for name in names:
+            if name in self._filled:
+                cols[name] = self._filled.pop(name)
+                continue
             if all(v is not None for v, _ in self._pieces[name]):
                 pieces = self._pieces.pop(name)
-                cols[name] = (np.concatenate([v for v, _ in pieces]) if pieces else np.zeros(0))
+                cols[name] = np.concatenate([v for v, _ in pieces])
                 del pieces
                 continue
             c, p = numeric_columns(pd.DataFrame({name: self.strings(name)}), [name], self.lines, file, decimal,
@@ -158,14 +210,16 @@ def read_body_blocks(path: Path, start: int, first_line: int, block_bytes: int, 
                      keep_strings: set[str]) -> BlockedBody | None:
     """The body of ``path`` from byte ``start`` (its file line ``first_line``, 1-based) read
     ``block_bytes`` at a time, or None when it needs the whole-file read."""
-    out = BlockedBody(names, keep_strings)
     n_fields = None
     line = first_line
     with open(path, "rb") as fh:
+        fh.seek(0, 2)
+        out = BlockedBody(names, keep_strings, max(fh.tell() - start, 0))
         fh.seek(start)
         carry = b""
         while True:
             chunk = fh.read(block_bytes)
+            nbytes = len(chunk) + len(carry)
             data = carry + chunk if carry else chunk
             if chunk:
                 cut = data.rfind(b"\n") + 1
@@ -173,6 +227,7 @@ def read_body_blocks(path: Path, start: int, first_line: int, block_bytes: int, 
                     carry = data
                     continue
                 block, carry = data[:cut], data[cut:]
+                nbytes = cut
             else:
                 block, carry = data, b""
             del data
@@ -191,7 +246,7 @@ def read_body_blocks(path: Path, start: int, first_line: int, block_bytes: int, 
                     if body is None:
                         return None
                     n_fields = body.n_fields
-                    out.add(body)
+                    out.add(body, nbytes)
                     del body
                 line += block.count(b"\n")
             if not chunk:
