@@ -55,7 +55,9 @@ def write_csv(path: Path, hours: float) -> None:
         fh.write(",".join(names) + "\n")
         for a in range(0, n, step):
             t = np.arange(a, min(n, a + step)) / RATE_HZ
-            np.savetxt(fh, _csv_chunk(t), delimiter=",", fmt="%.6g")
+            # time to 1 ms in every row: "%.6g" wrote 10000.01 s as "10000", so past 2.8 h a
+            # session was 40 % duplicate timestamps (dropped, with a copy of every column)
+            np.savetxt(fh, _csv_chunk(t), delimiter=",", fmt=["%.3f"] + ["%.6g"] * (N_CHANNELS - 1))
 
 
 def write_candump(path: Path, hours: float) -> None:
@@ -101,7 +103,7 @@ def write_candump(path: Path, hours: float) -> None:
 
 def make_day(work: Path, kind: str, hours: float) -> Path:
     from pipelines.demo_testday import DBC_TEXT
-    day = work / f"{kind}_{hours:g}h"
+    day = work / f"{kind}_{hours:g}h" if kind == "can" else work / f"{kind}_{hours:g}h_v2"  # v2: time to 1 ms
     name = "session.csv" if kind == "csv" else "bus.log"
     if not (day / name).is_file():
         day.mkdir(parents=True, exist_ok=True)
