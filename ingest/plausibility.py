@@ -377,7 +377,7 @@ def check_file(m: MappedFile, limits: Limits) -> None:
                                          center=None if lo is None or hi is None else 0.5 * (lo + hi)))
                 mask[out] |= QC_BITS["range"]
         if not row_time:
-            clean = np.where(mask == 0, v, np.nan)
+            clean = np.where(mask == 0, v, np.nan) if mask.any() else v  # no copy when nothing is flagged
             step, rate = rules.get("step"), rules.get("rate")
             if step is not None or rate is not None:
                 jump = _jumps(t, clean, step or 0.0, rate or 0.0)
@@ -422,19 +422,32 @@ def _moving(cols: dict, limits: Limits) -> np.ndarray | None:
 
 def _jumps(t: np.ndarray, v: np.ndarray, step: float, rate: float) -> np.ndarray:
     """Samples flagged by the rate rule (NaN samples skipped; the sample of each jump farther
-    from the median of its 9 finite neighbours is flagged)."""
+    from the median of its 9 finite neighbours is flagged). Memory: two float64 temporaries
+    of the channel's length (no copies when every sample is finite)."""
     out = np.zeros(len(v), bool)
-    idx = np.flatnonzero(np.isfinite(v))
-    if len(idx) < 3:
+    finite = np.isfinite(v)
+    if finite.all():
+        idx, vc, tc = None, v, t
+    else:
+        idx = np.flatnonzero(finite)
+        vc, tc = v[idx], t[idx]
+    del finite
+    if len(vc) < 3:
         return out
-    vc, tc = v[idx], t[idx]
-    big = np.flatnonzero(np.abs(np.diff(vc)) > step + rate * np.diff(tc))
+    d = np.diff(vc)
+    np.abs(d, out=d)
+    lim = np.diff(tc)
+    lim *= rate
+    lim += step  # step + rate * dt, as one expression would give it
+    big = np.flatnonzero(d > lim)
+    del d, lim
     if not len(big):
         return out
     win = np.clip(big[:, None] + np.arange(-4, 6)[None, :], 0, len(vc) - 1)
     med = np.median(vc[win], axis=1)
     first = np.abs(vc[big] - med) > np.abs(vc[big + 1] - med)
-    out[idx[np.where(first, big, big + 1)]] = True
+    sel = np.where(first, big, big + 1)
+    out[sel if idx is None else idx[sel]] = True
     return out
 
 

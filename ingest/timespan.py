@@ -22,12 +22,16 @@ def plausible_mask(t) -> tuple[np.ndarray, str]:
     keep = np.isfinite(t)
     if keep.sum() < 2:
         return keep, ""
-    idx = np.flatnonzero(keep)
-    o = idx[np.argsort(t[idx], kind="stable")]
-    ts = t[o]
+    if keep.all() and not (t[1:] < t[:-1]).any():  # already in order (the usual log): no sort, no copy
+        o, ts = None, t
+    else:
+        idx = np.flatnonzero(keep)
+        o = idx[np.argsort(t[idx], kind="stable")]
+        ts = t[o]
     dt = np.diff(ts)
     pos = dt[dt > 0]
     step = float(np.median(pos)) if len(pos) else 0.0
+    del pos
     limit = max(MIN_BREAK_S, BREAK_FACTOR * step)
     cuts = np.flatnonzero(dt > limit)
     if len(cuts) == 0:
@@ -39,5 +43,5 @@ def plausible_mask(t) -> tuple[np.ndarray, str]:
     j = int(np.argmax(sizes))
     lo, hi = int(bounds[j]), int(bounds[j + 1])
     out = np.zeros(len(t), bool)
-    out[o[lo:hi]] = True
+    out[slice(lo, hi) if o is None else o[lo:hi]] = True
     return out, (f"kept {ts[lo]:.6f}..{ts[hi - 1]:.6f} s; a gap over {limit:.6g} s separates the rest")
