@@ -11,7 +11,7 @@ import re
 import numpy as np
 import pandas as pd
 
-from ingest.problems import Problem, error
+from ingest.problems import IngestError, Problem, error
 from ingest.readers import text_blocks, text_time
 from ingest.readers.arrow_body import ArrowBody, read_body
 from ingest.readers.base import RawTable
@@ -242,10 +242,29 @@ def _head_lines(text: str, opts) -> tuple[list[str], bool]:
     return lines, more
 
 
+def _time_column(topts: TimeOptions, names: list[str]) -> str | None:
+    """The time column (the first of the profile's sources the header has), None if none."""
+    if topts.none:
+        return None
+    return next((c for c in (resolve_column(s, names) for s in (topts.sources or ("#1",))) if c is not None), None)
+
+
 def _time_columns(topts: TimeOptions, names: list[str]) -> set[str]:
     """Columns whose cells are kept as text (the time column, parsed from its strings)."""
-    return set() if topts.none else {c for c in (resolve_column(s, names) for s in (topts.sources or ("#1",)))
-                                     if c is not None}
+    tcol = _time_column(topts, names)
+    return set() if tcol is None else {tcol}
+
+
+def _time_scale(topts: TimeOptions, tcol: str | None, head: _Head, file: str) -> float | None:
+    """Seconds per unit of a numeric time column that may not be an epoch (its strings can be
+    let go once the first row shows it is none); None: keep the strings."""
+    if tcol is None or topts.format != "number" or topts.epoch == "true":
+        return None
+    unit = topts.unit or dict(zip(head.names, head.units, strict=True)).get(tcol) or "s"
+    try:
+        return text_time._to_seconds_scale(unit, file, tcol)
+    except IngestError:  # the whole table's parse reports it, in its order
+        return None
 
 
 def _parse_head(lines: list[str], more: bool, opts, topts: TimeOptions, profile, file: str, encoding: str) -> _Head:
@@ -312,10 +331,12 @@ def _read_by_blocks(path, profile, file: str, opts, topts: TimeOptions, block_by
     head = _parse_head(lines, more, opts, topts, profile, file, got.encoding)
     if head.body_start >= len(lines):
         return None
+    tcol = _time_column(topts, head.names)
     try:
         block = text_blocks.read_body_blocks(path, got.line_offset(head.body_start), head.body_start + 1,
                                              block_bytes, head.names, file, head.delim, opts.quote, opts.comment,
-                                             opts.decimal, _time_columns(topts, head.names))
+                                             opts.decimal, _time_columns(topts, head.names), tcol,
+                                             _time_scale(topts, tcol, head, file))
     except OSError:
         return None
     if block is None:

@@ -18,6 +18,7 @@ test_text_blocks.py`` reads every fast-path case both ways).
 from __future__ import annotations
 
 import codecs
+import ctypes
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +28,7 @@ import pyarrow as pa
 
 from ingest.problems import Problem
 from ingest.readers.arrow_body import ArrowBody, read_body, time_numbers
+from ingest.readers.text_time import EPOCH_MIN_S
 from ingest.readers.textcsv import numeric_columns
 
 BLOCK_BYTES = 1 << 22  # bytes of body per block: larger blocks raised the peak (bench), not the speed
@@ -96,8 +98,15 @@ class BlockedBody:
     heap fragmented, RSS well above the data. A column with a block that did not cast keeps
     its pieces, one per block (float64 values or None, Arrow strings or None)."""
 
-    def __init__(self, names: list[str], keep_strings: set[str], body_bytes: int):
+    def __init__(self, names: list[str], keep_strings: set[str], body_bytes: int, time_col: str | None = None,
+                 time_scale: float | None = None, decimal: str = "."):
         self._names, self._keep, self._body_bytes = list(names), set(keep_strings), body_bytes
+        # the time column: float64 per block (arrow_body.time_numbers) while every block casts;
+        # its strings are let go once the first row shows it is no epoch (``time_scale``: its
+        # unit's seconds, None = keep them: date-times, a declared epoch, an unknown unit)
+        self._time_col, self._time_scale, self._decimal = time_col, time_scale, decimal
+        self._time_ok = time_col is not None
+        self._need_strings = True
         self._filled: dict[str, np.ndarray] = {}  # column -> values of the rows so far (and room)
         self._pieces: dict[str, list[tuple[np.ndarray | None, pa.ChunkedArray | None]]] = {}
         self._lines = np.zeros(0, np.int64)
@@ -130,6 +139,9 @@ class BlockedBody:
         self._room(k)
         self._lines[a:a + k] = block.lines
         for name in self._names:
+            if name == self._time_col:
+                self._add_time(block, name)
+                continue
             v = block.values(name)
             s = block.arrow_strings(name) if (v is None or name in self._keep) else None
             if name in self._pieces:
@@ -144,6 +156,16 @@ class BlockedBody:
                 del first
         self._n += k
         self.problems += block.problems
+
+    def _add_time(self, block: ArrowBody, name: str) -> None:
+        s = block.arrow_strings(name)
+        assert s is not None  # the time column keeps its strings in every block
+        nums = time_numbers(s, self._decimal) if self._time_ok else None
+        if nums is None:
+            self._time_ok, self._need_strings = False, True
+        elif self._n == 0 and self._time_scale is not None and len(nums):
+            self._need_strings = bool(abs(nums[0] * self._time_scale) >= EPOCH_MIN_S)  # text_time's epoch test
+        self._pieces.setdefault(name, []).append((nums, s if self._need_strings else None))
 
     def finish(self) -> None:
         """Cut the columns to the rows read (a copy only if much room was left)."""
@@ -180,6 +202,10 @@ class BlockedBody:
 
     def numbers(self, name: str, decimal: str = ".") -> np.ndarray | None:
         """``arrow_body.time_numbers`` of a column whose strings were kept in every block."""
+        if name == self._time_col and name in self._pieces:
+            if any(v is None for v, _ in self._pieces[name]):
+                return None
+            return np.concatenate([v for v, _ in self._pieces[name]])
         if name in self._filled or any(s is None for _, s in self._pieces[name]):
             return None
         return time_numbers(self._arrow(name), decimal)
@@ -207,14 +233,16 @@ class BlockedBody:
 
 def read_body_blocks(path: Path, start: int, first_line: int, block_bytes: int, names: list[str], file: str,
                      delimiter: str, quote: str, comment: str | None, decimal: str,
-                     keep_strings: set[str]) -> BlockedBody | None:
+                     keep_strings: set[str], time_col: str | None = None,
+                     time_scale: float | None = None) -> BlockedBody | None:
     """The body of ``path`` from byte ``start`` (its file line ``first_line``, 1-based) read
-    ``block_bytes`` at a time, or None when it needs the whole-file read."""
+    ``block_bytes`` at a time, or None when it needs the whole-file read. ``time_col``,
+    ``time_scale``: see ``BlockedBody``."""
     n_fields = None
     line = first_line
     with open(path, "rb") as fh:
         fh.seek(0, 2)
-        out = BlockedBody(names, keep_strings, max(fh.tell() - start, 0))
+        out = BlockedBody(names, keep_strings, max(fh.tell() - start, 0), time_col, time_scale, decimal)
         fh.seek(start)
         carry = b""
         while True:
@@ -252,4 +280,16 @@ def read_body_blocks(path: Path, start: int, first_line: int, block_bytes: int, 
             if not chunk:
                 break
     out.finish()
+    release_unused_memory()
     return out
+
+
+def release_unused_memory() -> None:
+    """Give the memory freed while reading back to the OS (Arrow's pool, glibc's heap): the
+    columns of a long session are held from here on, and the heap's freed block buffers would
+    count in the peak RSS until the process ends."""
+    pa.default_memory_pool().release_unused()
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc: nothing to do
+        pass

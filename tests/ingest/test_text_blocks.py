@@ -159,3 +159,25 @@ def test_parquet_identical_between_block_and_whole_file_reads(tmp_path, monkeypa
     assert whole.equals(blocked)
     np.testing.assert_array_equal(blocked.column("shaft_torque_nm").to_numpy(),
                                   df["shaft_torque_nm"].to_numpy())
+
+
+@pytest.mark.parametrize("first,plus_at", [("1781000000.123456789", None), ("0.000", 2500), ("1781000000.5", 2500)])
+def test_time_column_across_blocks(tmp_path, units_profile, monkeypatch, first, plus_at):
+    """An epoch keeps its exact digits (strings kept from the first block); a cell Arrow does not
+    read ('+1.0') in a late block sends the whole column through the string parse."""
+    path, lines, rows = _long_log(tmp_path, 3000)
+    text = path.read_text().split("\n")
+    base = float(first)
+    for i, ln in enumerate(lines):
+        cells = text[ln - 1].split(",")
+        cells[0] = first if i == 0 else (f"+{base + i * 0.01:.2f}" if i == plus_at else f"{base + i * 0.01:.2f}")
+        text[ln - 1] = ",".join(cells)
+    path.write_text("\n".join(text))
+    tab, used = _read(path, units_profile, 4096, monkeypatch)
+    assert used
+    whole, _ = _read(path, units_profile, WHOLE)
+    _assert_same(tab, whole)
+    if base > 1e9:
+        digits = first.replace(".", "").ljust(19, "0")[:19]
+        assert tab.meta["start_time_ns"] == int(digits)
+        assert tab.time[0] == 0.0 and tab.meta["time_epoch_unit"] == "s"
