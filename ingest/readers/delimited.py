@@ -328,7 +328,10 @@ def _read_by_blocks(path, profile, file: str, opts, topts: TimeOptions, block_by
     if got is None:
         return None
     lines, more = _head_lines(got.text, opts)
-    head = _parse_head(lines, more, opts, topts, profile, file, got.encoding)
+    try:
+        head = _parse_head(lines, more, opts, topts, profile, file, got.encoding)
+    except IngestError:  # reported by the whole-file read (which also decides the file's encoding)
+        return None
     if head.body_start >= len(lines):
         return None
     tcol = _time_column(topts, head.names)
