@@ -24,14 +24,22 @@ def default_timeout(t_src: np.ndarray, grid_step_s: float) -> float:
 
 
 def hold(t_src, v_src, grid, timeout_s: float) -> np.ndarray:
-    """Zero-order hold of (t_src, v_src) at ``grid``; NaN before the first sample or when stale."""
-    idx = np.searchsorted(t_src, grid, side="right") - 1
+    """Zero-order hold of (t_src, v_src) at ``grid``; NaN before the first sample or when stale.
+    Memory: the result and two temporaries of the grid's length, updated in place."""
+    if not len(t_src):
+        return np.full(len(grid), np.nan)
+    idx = np.searchsorted(t_src, grid, side="right")
+    idx -= 1
     ok = idx >= 0
-    idx_c = np.clip(idx, 0, None)
-    out = np.asarray(v_src, dtype=np.float64)[idx_c] if len(t_src) else np.full(len(grid), np.nan)
-    if len(t_src):
-        ok &= (grid - t_src[idx_c]) <= timeout_s
-    return np.where(ok, out, np.nan)
+    np.maximum(idx, 0, out=idx)
+    out = np.asarray(v_src, dtype=np.float64)[idx]
+    age = np.asarray(t_src, dtype=np.float64)[idx]
+    del idx
+    np.subtract(grid, age, out=age)  # grid - time of the held sample
+    ok &= age <= timeout_s
+    del age
+    out[~ok] = np.nan
+    return out
 
 
 def linear(t_src, v_src, grid, timeout_s: float) -> np.ndarray:

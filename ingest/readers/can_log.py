@@ -334,6 +334,7 @@ def read_can_log(path, profile, file: str, dbc_path=None, dbc_file=None):
     meta = {"can_frames": len(t), "t0_unix_s": start_ns / 1e9 if start_ns is not None else float(t[0]),
             "time_origin_s": origin, "start_time_ns": start_ns, "dbc_files": labels,
             "unit_origin": {k: f"DBC {v}" for k, v in dbcs.signal_origin.items()}}
+    del t, ids, ext, dlc, data  # the frames are decoded: let them go before the grid columns are built
     tab = table_from_series(dec.series, dec.units, profile, problems=problems, source_kind="can", file=file,
                             rate_hz=profile.resample_hz or DEFAULT_RATE_HZ, meta=meta)
     return tab
