@@ -336,5 +336,6 @@ def read_can_log(path, profile, file: str, dbc_path=None, dbc_file=None):
             "unit_origin": {k: f"DBC {v}" for k, v in dbcs.signal_origin.items()}}
     del t, ids, ext, dlc, data  # the frames are decoded: let them go before the grid columns are built
     tab = table_from_series(dec.series, dec.units, profile, problems=problems, source_kind="can", file=file,
+                            consume=True,
                             rate_hz=profile.resample_hz or DEFAULT_RATE_HZ, meta=meta)
     return tab

@@ -10,11 +10,13 @@ from ingest.schema import spec_for
 from ingest.timespan import plausible_mask
 
 
-def _plausible_series(series: dict, problems: list, file) -> dict:
+def _plausible_series(series: dict, problems: list, file, consume: bool = False) -> dict:
     """Samples of a series outside its plausible time span (``ingest.timespan``) are
-    dropped and reported, so one bad timestamp never stretches the resampling grid."""
+    dropped and reported, so one bad timestamp never stretches the resampling grid.
+    ``consume``: ``series`` is emptied (the new dict holds the only references)."""
     out = {}
-    for name, (t, v) in series.items():
+    for name in list(series):
+        t, v = series.pop(name) if consume else series[name]
         keep, why = plausible_mask(t)
         if not keep.all():
             bad = np.flatnonzero(~keep)
@@ -28,13 +30,16 @@ def _plausible_series(series: dict, problems: list, file) -> dict:
 
 
 def table_from_series(series: dict, units: dict, profile, *, grid=None, meta=None, problems=None,
-                      source_kind: str = "series", rate_hz: float | None = None, file: str | None = None) -> RawTable:
+                      source_kind: str = "series", rate_hz: float | None = None, file: str | None = None,
+                      consume: bool = False) -> RawTable:
     """Align ``series`` (name -> (t_s, values)) onto ``grid`` or a grid at ``profile.resample_hz``
     (default: the timestamps of the longest series). Interpolation per channel follows the
     canonical target's spec (hold for counters, event for beacons, linear otherwise; integer
-    CAN values from DBC-decoded logs are held)."""
+    CAN values from DBC-decoded logs are held). ``consume``: ``series`` is emptied and each
+    series let go once it is aligned (memory: a long log's series and grid columns are never
+    all held at once)."""
     problems = list(problems or [])
-    series = _plausible_series(series, problems, file)
+    series = _plausible_series(series, problems, file, consume)
     nonempty = {k: v for k, v in series.items() if len(v[0])}
     rate_hz = rate_hz or profile.resample_hz
     if grid is None:
@@ -44,11 +49,14 @@ def table_from_series(series: dict, units: dict, profile, *, grid=None, meta=Non
             t0 = max(float(v[0][0]) for v in mapped)
             t1 = max(float(v[0][-1]) for v in nonempty.values())
             grid = resample.uniform_grid(t0, t1, rate_hz)
+            del mapped
         else:
             grid = max(nonempty.values(), key=lambda v: len(v[0]))[0]
+    del nonempty
     step = float(np.median(np.diff(grid))) if len(grid) > 1 else 1.0
     cols, notes = {}, {}
-    for name, (t, v) in series.items():
+    for name in list(series):
+        t, v = series.pop(name)  # this function's own dict: each series is let go once aligned
         t = np.asarray(t, dtype=np.float64)
         cm = profile.target_of(name)
         spec = spec_for(cm.name if cm else name)
