@@ -181,3 +181,29 @@ def test_time_column_across_blocks(tmp_path, units_profile, monkeypatch, first, 
         digits = first.replace(".", "").ljust(19, "0")[:19]
         assert tab.meta["start_time_ns"] == int(digits)
         assert tab.time[0] == 0.0 and tab.meta["time_epoch_unit"] == "s"
+
+
+def test_rows_shorter_than_the_first_block_grow_the_columns(tmp_path, units_profile, monkeypatch):
+    """The row count is estimated from the first block; a body whose later rows are much
+    shorter outgrows it and the columns are grown (values, lines as the whole-file read)."""
+    path, lines, rows = _long_log(tmp_path, 4000)
+    text = path.read_text().split("\n")
+    for i, ln in enumerate(lines):
+        cells = text[ln - 1].split(",")
+        cells[1] = f"{float(cells[1]):.12f}" if i < 150 else str(i % 7)
+        text[ln - 1] = ",".join(cells)
+    path.write_text("\n".join(text))
+    grown = []
+    real = text_blocks.BlockedBody._room
+
+    def room(self, rows):
+        before = len(self._lines)
+        real(self, rows)
+        grown.append(before and len(self._lines) > before)
+
+    monkeypatch.setattr(text_blocks.BlockedBody, "_room", room)
+    tab, used = _read(path, units_profile, 4096, monkeypatch)
+    assert used and any(grown)
+    whole, _ = _read(path, units_profile, WHOLE)
+    _assert_same(tab, whole)
+    assert len(tab.time) == 4000
