@@ -152,7 +152,7 @@ class BlockedBody:
                 self._filled[name][a:a + k] = v
             else:  # strings needed: this column keeps a piece per block from here on
                 first = self._filled.pop(name, None)
-                self._pieces[name] = ([(first[:a].copy(), None)] if a else []) + [(v, s)]
+                self._pieces[name] = ([(first[:a].copy(), None)] if first is not None and a else []) + [(v, s)]
                 del first
         self._n += k
         self.problems += block.problems
