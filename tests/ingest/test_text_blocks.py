@@ -7,6 +7,7 @@ row or less) and compared with the whole-file read; a longer log with faults in 
 blocks is checked against lines counted independently; a test day is ingested both ways.
 """
 import codecs
+from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -207,3 +208,29 @@ def test_rows_shorter_than_the_first_block_grow_the_columns(tmp_path, units_prof
     whole, _ = _read(path, units_profile, WHOLE)
     _assert_same(tab, whole)
     assert len(tab.time) == 4000
+
+
+REAL = Path(__file__).resolve().parents[1] / "data"
+
+
+@pytest.mark.parametrize("path,profile,profile_dir_", [
+    (REAL / "real" / "aim_sfj_fuji" / "sfj_fuji_0101_excerpt.csv", "aim_csv", None),
+    (REAL / "real" / "aim_rs3_fuji_sfj" / "fuji_sfj_0101_excerpt.csv", "aim_csv", None),
+    (REAL / "real" / "ornl_leaf_cell_hppc" / "cell-low-current-hppc-25c-2_excerpt.csv", "bitrode_cycler_csv", None),
+    (REAL / "real_mimic" / "motec_i2_beacons" / "session.csv", "motec_i2_csv", None),
+    (REAL / "real_mimic" / "racechrono_v3" / "session_skidpad.csv", "racechrono_v3_csv", None),
+    (REAL / "real_mimic" / "odrive_d5065_bench" / "odrive_data.csv", "odrive_bench_csv", None),
+    (REAL / "real_mimic" / "parsed_datetime" / "endurance_parsed.csv", "fsae_parsed_csv",
+     REAL / "real_mimic" / "parsed_datetime"),
+    (REAL / "real_mimic" / "cycler_hppc" / "hppc_cell07.csv", "cycler_hppc_csv", REAL / "real_mimic" / "cycler_hppc"),
+])
+@pytest.mark.parametrize("block_bytes", [64, 4096])
+def test_logger_exports_by_blocks(path, profile, profile_dir_, block_bytes, monkeypatch):
+    """Real AiM exports (and byte-faithful mimics of MoTeC, RaceChrono, ODrive, cycler and
+    date-time logs): the block path (or its fallback) gives the whole-file read's table."""
+    prof = load_profile(profile, profile_dir_) if profile_dir_ else load_profile(profile)
+    blocked, used = _read(path, prof, block_bytes, monkeypatch)
+    whole, _ = _read(path, prof, WHOLE)
+    _assert_same(blocked, whole)
+    if profile in ("aim_csv", "motec_i2_csv", "racechrono_v3_csv", "fsae_parsed_csv"):
+        assert used, "a clean export is read block by block"
