@@ -6,8 +6,9 @@ For each duration it writes (once, kept in ``--work``) a track session as a 50-c
 CSV (canonical names + pass-through channels) and the demo car's CAN bus as a candump log
 (7 messages, 274 frames/s), then ingests each alone in a fresh process under
 ``/usr/bin/time -v`` and prints the peak RSS ("Maximum resident set size"), the wall time and
-the slope in MB per session hour. Figures, no asserts (speed and memory are measured here,
-never in unit tests). Run it alone: it needs several GB of disk for 4 h and all of a core.
+the slope in MB per session hour; ``--where`` also prints where the RSS rose (sampled call
+sites). Figures, no asserts (speed and memory are measured here, never in unit tests). Run
+it alone: it needs several GB of disk for 4 h and all of a core.
 """
 from __future__ import annotations
 
@@ -125,12 +126,38 @@ def make_day(work: Path, kind: str, hours: float) -> Path:
 CHILD = ("import sys; from ingest import ingest_testday; "
          "r = ingest_testday(sys.argv[1], sys.argv[2], sys.argv[3], force=True); "
          "print(r.summary().splitlines()[0]); print(*[p.text() for p in r.problems if p.severity == 'error'][:5])")
+# --where: a thread samples the RSS and the main thread's innermost lapcal frames every 20 ms
+# and prints where the RSS rose (how the top contributors of the peak were found)
+WHERE = """
+import os, sys, threading, time
+fd = os.open("/proc/self/statm", os.O_RDONLY); page = os.sysconf("SC_PAGE_SIZE")
+main, marks, done = threading.main_thread().ident, [], []
+def site():
+    f, out = sys._current_frames().get(main), []
+    while f is not None and len(out) < 3:
+        if "/ingest/" in f.f_code.co_filename:
+            out.append(f"{os.path.basename(f.f_code.co_filename)}:{f.f_code.co_name}:{f.f_lineno}")
+        f = f.f_back
+    return " < ".join(out)
+def sample():
+    while not done:
+        marks.append((int(os.pread(fd, 64, 0).split()[1]) * page / 1e6, site())); time.sleep(0.02)
+threading.Thread(target=sample, daemon=True).start()
+import atexit
+@atexit.register
+def report():
+    done.append(1); last = 0.0
+    print("where the RSS rose (MB, innermost ingest frames):", file=sys.stderr)
+    for mb, s in marks:
+        if abs(mb - last) > 25:
+            print(f"  {mb:7.0f}  {s}", file=sys.stderr); last = mb
+"""
 
 
-def measure(day: Path, work: Path) -> tuple[float, float, str]:
+def measure(day: Path, work: Path, where: bool = False) -> tuple[float, float, str]:
     """(peak RSS MB, wall s, first summary line) of one ingest in a fresh process."""
-    cmd = ["/usr/bin/time", "-v", sys.executable, "-c", CHILD, str(day), str(work / "processed"),
-           str(work / "catalog.duckdb")]
+    cmd = ["/usr/bin/time", "-v", sys.executable, "-c", (WHERE if where else "") + CHILD, str(day),
+           str(work / "processed"), str(work / "catalog.duckdb")]
     t = time.perf_counter()
     out = subprocess.run(cmd, check=False, capture_output=True, text=True, cwd=ROOT, env={"PYTHONPATH": str(ROOT),
                                                                                            "PATH": "/usr/bin:/bin"})
@@ -138,6 +165,8 @@ def measure(day: Path, work: Path) -> tuple[float, float, str]:
     m = re.search(r"Maximum resident set size \(kbytes\): (\d+)", out.stderr)
     if m is None:
         raise RuntimeError(out.stderr[-2000:])
+    if where:
+        print(out.stderr[:out.stderr.find("\tCommand being timed")].rstrip())
     return int(m.group(1)) / 1024, wall, out.stdout.strip().replace("\n", " | ")
 
 
@@ -146,13 +175,14 @@ def main(argv=None) -> None:
     ap.add_argument("--hours", type=float, nargs="+", default=[0.25, 1.0])
     ap.add_argument("--kinds", nargs="+", default=["csv", "can"], choices=["csv", "can"])
     ap.add_argument("--work", type=Path, default=Path("/tmp/lapcal-mem"))
+    ap.add_argument("--where", action="store_true", help="print where the RSS rose (sampled; adds a little RSS)")
     args = ap.parse_args(argv)
     args.work.mkdir(parents=True, exist_ok=True)
     for kind in args.kinds:
         pts = []
         for h in args.hours:
             day = make_day(args.work, kind, h)
-            rss, wall, summary = measure(day, args.work)
+            rss, wall, summary = measure(day, args.work, args.where)
             pts.append((h, rss))
             print(f"{kind:4s} {h:5g} h at 100 Hz: peak RSS {rss:7.0f} MB, {wall:6.1f} s  [{summary}]", flush=True)
         if len(pts) > 1:
