@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy.interpolate import splev, splprep
 
 from models.track_geodesy import lla_to_enu
 from models.track_geometry import (
@@ -127,6 +126,8 @@ def from_xy(x_m: npt.ArrayLike, y_m: npt.ArrayLike, *, closed: bool, ds_m: float
     npts = len(xp)
     kdeg = 3 if npts > 4 else 2
     smooth = npts * position_noise_m ** 2
+    from scipy.interpolate import splev, splprep  # 0.4 s to import: only when a centreline is fitted
+
     try:
         tck, _ = splprep([xp, yp], u=u, s=smooth, k=kdeg, per=1 if closed else 0, quiet=1)
     except Exception as exc:  # FITPACK input errors

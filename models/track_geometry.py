@@ -55,7 +55,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy.signal import savgol_filter
 
 #: Tightest driven-line radius a car can plausibly follow [m]; |κ| above 1/3 m⁻¹ means bad units/data.
 MIN_PLAUSIBLE_RADIUS_M = 3.0
@@ -150,6 +149,8 @@ def _savgol(values: np.ndarray, ds_m: float, window_m: float | None, closed: boo
         return np.asarray(values, float)
     if w > n:
         w = n if n % 2 else n - 1
+    from scipy.signal import savgol_filter  # 0.6 s to import: only when a track is smoothed
+
     smoothed: np.ndarray = savgol_filter(values, w, 2, mode="wrap" if closed else "interp")
     return smoothed
 

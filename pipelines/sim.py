@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 import hydra
-import pandas as pd
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
@@ -21,10 +20,9 @@ from models.events import accel_summary, lap_summary
 from models.params import Vehicle, VehicleConfigError, replace_path, vehicle_from_config, vehicle_to_dict
 from models.solvers.accel import SimulationError, run_accel
 from models.solvers.lap import LapError, LapSettings, run_laps
-from models.studies.finish_limit import finish_limit
-from models.studies.power_limit_sweep import Endurance
 from models.track import TrackError, load_track, track_from_config
 from pipelines.config import CONF_DIR
+from pipelines.trace_parquet import write_trace
 
 log = logging.getLogger("lapcal.sim")
 
@@ -94,6 +92,9 @@ def _lap_event(cfg: DictConfig, vehicle, finish: bool):
     summary = lap_summary(res, vehicle, event.name)
     if finish and event.get("finish_limit") and track.closed and res.has_electrical \
             and vehicle.power_limit.mode.value == "electrical":
+        from models.studies.finish_limit import finish_limit
+        from models.studies.power_limit_sweep import Endurance
+
         summary["finish_limit"] = finish_limit(
             vehicle, track, Endurance(standing_start=bool(event.standing_start),
                                       settings=LapSettings(model=cfg.model), laps=int(laps))
@@ -103,7 +104,7 @@ def _lap_event(cfg: DictConfig, vehicle, finish: bool):
 
 def _write_outputs(res, summary: dict, vehicle, out_dir: Path, plots) -> dict:
     """trace.parquet, summary.json (with the vehicle parameters used) and the event's plots."""
-    pd.DataFrame(res.columns).to_parquet(out_dir / "trace.parquet", index=False)
+    write_trace(res.columns, out_dir / "trace.parquet")
     summary["vehicle_params"] = vehicle_to_dict(vehicle)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     if plots is not None:

@@ -17,14 +17,16 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from models.params import Vehicle, replace_paths
 from models.solvers.lap import LapError, LapResult, LapSettings, run_laps
 from models.track import Track, load_track
+
+if TYPE_CHECKING:  # pandas (0.3 s) only for the sweep tables, not for an endurance run
+    import pandas as pd
 
 ENDURANCE_DISTANCE_M = 22_000.0  # FSAE endurance
 
@@ -125,6 +127,8 @@ def power_limit_sweep(vehicle: Vehicle, track: Track, limits_w: Sequence[float] 
         rows.append({"software_limit_w": limit_w,
                      "effective_limit_w": v.power_limit.effective_limit_w}
                     | endurance_metrics(v, track, endurance))
+    import pandas as pd
+
     table = pd.DataFrame(rows)
     table.attrs["track"] = track.name
     table.attrs["vehicle"] = vehicle.name
@@ -163,6 +167,8 @@ def marginal_rates(table: pd.DataFrame) -> pd.DataFrame:
     de = np.diff(e_wh)
     with np.errstate(divide="ignore", invalid="ignore"):
         rate = np.where(dt != 0, de / -dt, np.nan)
+    import pandas as pd
+
     return pd.DataFrame({"from_limit_w": p_kw[:-1] * 1e3, "to_limit_w": p_kw[1:] * 1e3,
                          "dtime_dp_s_per_kw": dt / dp, "denergy_dp_wh_per_kw": de / dp,
                          "wh_saved_per_s_lost": rate})
