@@ -127,8 +127,30 @@ def _app(cfg: DictConfig) -> None:
     print(f"outputs: {out_dir}")
 
 
+def _plain_run(argv: list[str]) -> bool:
+    """True for a plain single run (``key=value`` overrides only): no Hydra flag (``-m``,
+    ``--cfg``, ``--help``, ...) and no ``hydra.mode`` override."""
+    return all(not a.startswith("-") and "hydra.mode" not in a for a in argv)
+
+
 def main() -> None:
-    _app()
+    """The console script. Hydra 1.3 composes the whole config twice per run: once in
+    ``Hydra.get_mode`` only to read ``hydra.mode`` (0.15-0.4 s on a 2-core machine), then for
+    the run. conf/sim.yaml and its groups never set ``hydra.mode``, so for a plain run that first
+    composition can only answer "not set" (None): it is skipped, and Hydra itself then runs the
+    job exactly as before (``hydra.mode=RUN`` added, the same run dir, .hydra/ files and log).
+    Anything else (``--multirun``, ``--cfg``, ``hydra.mode=...``) goes through Hydra unchanged."""
+    if not _plain_run(sys.argv[1:]):
+        _app()
+        return
+    from hydra._internal.hydra import Hydra
+
+    get_mode = Hydra.get_mode
+    Hydra.get_mode = lambda self, config_name, overrides: None  # type: ignore[method-assign]
+    try:
+        _app()
+    finally:
+        Hydra.get_mode = get_mode  # type: ignore[method-assign]
 
 
 if __name__ == "__main__":
