@@ -10,28 +10,28 @@ import logging
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import hydra
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from pipelines.config import CONF_DIR  # a path: pipelines.config imports nothing heavy
 
-from models.events import accel_summary, lap_summary
-from models.params import Vehicle, VehicleConfigError, replace_path, vehicle_from_config, vehicle_to_dict
-from models.solvers.accel import SimulationError, run_accel
-from models.solvers.lap import LapError, LapSettings, run_laps
-from models.track import TrackError, load_track, track_from_config
-from pipelines.config import CONF_DIR
-from pipelines.trace_parquet import write_trace
+# Nothing heavy at module level: Hydra, omegaconf and the models (numba) are imported by the
+# functions that use them, so that `main` can set the garbage collector up before those imports
+# (see `main`) and `import pipelines.sim` stays cheap.
+if TYPE_CHECKING:
+    from omegaconf import DictConfig
+
+    from models.params import Vehicle
 
 log = logging.getLogger("lapcal.sim")
 
 #: an event's plot writer: (the event's result, the vehicle, output folder) -> files written
-PlotWriter = Callable[[Any, Vehicle, Path], list[Path]]
+PlotWriter = Callable[[Any, "Vehicle", Path], list[Path]]
 
 
 def run_event(cfg: DictConfig, out_dir: Path) -> dict:
     """Library entry of the stage: validated vehicle -> solver -> outputs in out_dir."""
+    from models.params import vehicle_from_config
+
     vehicle = vehicle_from_config(cfg.vehicle)
     out_dir.mkdir(parents=True, exist_ok=True)
     res, summary, used = simulate_event(cfg, vehicle)
@@ -52,6 +52,9 @@ def simulate_event(cfg: DictConfig, vehicle, finish: bool = True):
     """The event of ``cfg`` (conf/event/*.yaml settings, ``cfg.model``, ``cfg.track``) for
     ``vehicle``, without files: (solver result, summary, the vehicle as run, e.g. with the
     event's software limit). ``finish=False`` skips the endurance's finish-limit search."""
+    from models.events import accel_summary
+    from models.solvers.accel import run_accel
+
     event = cfg.event
     if event.get("kind") == "lap":
         return _lap_event(cfg, vehicle, finish)
@@ -68,6 +71,8 @@ _TRACK_CACHE: dict[tuple, object] = {}
 
 
 def _event_track(cfg: DictConfig):
+    from models.track import load_track, track_from_config
+
     track_cfg = cfg.get("track")
     if track_cfg:
         return track_from_config(track_cfg)
@@ -78,6 +83,10 @@ def _event_track(cfg: DictConfig):
 
 
 def _lap_event(cfg: DictConfig, vehicle, finish: bool):
+    from models.events import lap_summary
+    from models.params import replace_path
+    from models.solvers.lap import LapSettings, run_laps
+
     event = cfg.event
     track = _event_track(cfg)
     if event.get("software_limit_w") is not None:
@@ -104,6 +113,9 @@ def _lap_event(cfg: DictConfig, vehicle, finish: bool):
 
 def _write_outputs(res, summary: dict, vehicle, out_dir: Path, plots) -> dict:
     """trace.parquet, summary.json (with the vehicle parameters used) and the event's plots."""
+    from models.params import vehicle_to_dict
+    from pipelines.trace_parquet import write_trace
+
     write_trace(res.columns, out_dir / "trace.parquet")
     summary["vehicle_params"] = vehicle_to_dict(vehicle)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
@@ -112,8 +124,15 @@ def _write_outputs(res, summary: dict, vehicle, out_dir: Path, plots) -> dict:
     return summary
 
 
-@hydra.main(config_path=str(CONF_DIR), config_name="sim", version_base="1.3")
-def _app(cfg: DictConfig) -> None:
+def _task(cfg: DictConfig) -> None:
+    """The Hydra task of `lapcal-sim` (``_app`` wraps it in ``hydra.main``)."""
+    from hydra.core.hydra_config import HydraConfig
+
+    from models.params import VehicleConfigError
+    from models.solvers.accel import SimulationError
+    from models.solvers.lap import LapError
+    from models.track import TrackError
+
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
         summary = run_event(cfg, out_dir)
@@ -127,6 +146,13 @@ def _app(cfg: DictConfig) -> None:
     print(f"outputs: {out_dir}")
 
 
+def _app() -> None:
+    """`lapcal-sim` through Hydra's own command line (conf/sim.yaml, overrides from sys.argv)."""
+    import hydra
+
+    hydra.main(config_path=str(CONF_DIR), config_name="sim", version_base="1.3")(_task)()
+
+
 def _plain_run(argv: list[str]) -> bool:
     """True for a plain single run (``key=value`` overrides only): no Hydra flag (``-m``,
     ``--cfg``, ``--help``, ...) and no ``hydra.mode`` override."""
@@ -134,23 +160,38 @@ def _plain_run(argv: list[str]) -> bool:
 
 
 def main() -> None:
-    """The console script. Hydra 1.3 composes the whole config twice per run: once in
-    ``Hydra.get_mode`` only to read ``hydra.mode`` (0.15-0.4 s on a 2-core machine), then for
-    the run. conf/sim.yaml and its groups never set ``hydra.mode``, so for a plain run that first
-    composition can only answer "not set" (None): it is skipped, and Hydra itself then runs the
-    job exactly as before (``hydra.mode=RUN`` added, the same run dir, .hydra/ files and log).
-    Anything else (``--multirun``, ``--cfg``, ``hydra.mode=...``) goes through Hydra unchanged."""
-    if not _plain_run(sys.argv[1:]):
-        _app()
-        return
-    from hydra._internal.hydra import Hydra
+    """The console script: one Hydra run, then the interpreter exits without sweeping its heap.
 
-    get_mode = Hydra.get_mode
-    Hydra.get_mode = lambda self, config_name, overrides: None  # type: ignore[method-assign]
+    Hydra 1.3 composes the whole config twice per run: once in ``Hydra.get_mode`` only to read
+    ``hydra.mode`` (0.15-0.4 s on a 2-core machine), then for the run. conf/sim.yaml and its
+    groups never set ``hydra.mode``, so for a plain run that first composition can only answer
+    "not set" (None): it is skipped, and Hydra itself then runs the job exactly as before
+    (``hydra.mode=RUN`` added, the same run dir, .hydra/ files and log). Anything else
+    (``--multirun``, ``--cfg``, ``hydra.mode=...``) goes through Hydra unchanged.
+
+    At exit, CPython's finalisation garbage-collects every object still alive, and numba,
+    omegaconf and pyarrow leave ~10^6 of them: 0.3-0.9 s measured (bench/bench_cli.py
+    --exit-cost), against ~0.05 s for ``import numpy``. The run's outputs are written and closed
+    by then (Parquet renamed into place, summary written, Hydra's log handler closed by
+    ``logging.shutdown`` at exit as before), so the objects alive at the end are moved to the
+    collector's permanent generation (``gc.freeze``): atexit handlers, stream flushing and module
+    teardown still run; only the final sweep over those objects is skipped."""
+    import gc
+
     try:
-        _app()
+        if not _plain_run(sys.argv[1:]):
+            _app()
+            return
+        from hydra._internal.hydra import Hydra
+
+        get_mode = Hydra.get_mode
+        Hydra.get_mode = lambda self, config_name, overrides: None  # type: ignore[method-assign]
+        try:
+            _app()
+        finally:
+            Hydra.get_mode = get_mode  # type: ignore[method-assign]
     finally:
-        Hydra.get_mode = get_mode  # type: ignore[method-assign]
+        gc.freeze()
 
 
 if __name__ == "__main__":

@@ -4,23 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from models.forward.motor import torque_envelope_nm  # noqa: E402
-from models.params import G_MPS2, Vehicle  # noqa: E402
-from models.solvers.accel import TIRES, AccelResult  # noqa: E402
+from models.forward.motor import torque_envelope_nm
+from models.params import G_MPS2, Vehicle
+from models.solvers.accel import TIRES, AccelResult
+from reports.png_figure import PngFigure
 
 _STYLE = {"fl": ("C0", "-"), "fr": ("C1", "--"), "rl": ("C2", "-"), "rr": ("C3", "--")}
-
-
-def _save(fig, path: Path) -> None:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def write_accel_plots(res: AccelResult, vehicle: Vehicle, out_dir: Path) -> list[Path]:
@@ -30,8 +21,9 @@ def write_accel_plots(res: AccelResult, vehicle: Vehicle, out_dir: Path) -> list
     v = c["speed_mps"]
     r = vehicle.tire_radius_m
     paths = []
+    fig = PngFigure()  # one figure, one draw per file
 
-    fig, ax = plt.subplots(figsize=(7, 4))
+    ax = fig.axes((7, 4))
     ax.plot(t, c["accel_mps2"] / G_MPS2)
     on = np.flatnonzero(c["power_limited"] > 0.5)
     if on.size:
@@ -41,9 +33,9 @@ def write_accel_plots(res: AccelResult, vehicle: Vehicle, out_dir: Path) -> list
            title=f"{vehicle.name}: acceleration, 0-{res.distance_m:g} m in {res.finish_time_s:.3f} s")
     ax.grid(alpha=0.3)
     paths.append(out_dir / "accel.png")
-    _save(fig, paths[-1])
+    fig.save(paths[-1])
 
-    fig, ax = plt.subplots(figsize=(7, 4))
+    ax = fig.axes((7, 4))
     ax.plot(t, c["p_mech_w"] / 1e3, label="mechanical (sum F_x v)")
     if res.has_electrical:
         ax.plot(t, c["p_terminal_w"] / 1e3, label="electrical at terminals")
@@ -52,11 +44,11 @@ def write_accel_plots(res: AccelResult, vehicle: Vehicle, out_dir: Path) -> list
     ax.legend()
     ax.grid(alpha=0.3)
     paths.append(out_dir / "mech_power.png")
-    _save(fig, paths[-1])
+    fig.save(paths[-1])
 
     for name, key, scale, unit in (("tire_power", "power", 1e-3, "kW"),
                                    ("tire_torque", "torque", 1.0, "Nm")):
-        fig, ax = plt.subplots(figsize=(7, 4))
+        ax = fig.axes((7, 4))
         for k in TIRES:
             y = c[f"fx_n_{k}"] * (v if key == "power" else r) * scale
             col, ls = _STYLE[k]
@@ -65,9 +57,9 @@ def write_accel_plots(res: AccelResult, vehicle: Vehicle, out_dir: Path) -> list
         ax.legend()
         ax.grid(alpha=0.3)
         paths.append(out_dir / f"{name}.png")
-        _save(fig, paths[-1])
+        fig.save(paths[-1])
 
-    fig, ax = plt.subplots(figsize=(7, 4))
+    ax = fig.axes((7, 4))
     wheel_rpm = v / r * 30.0 / np.pi
     for k in TIRES:
         col, ls = _STYLE[k]
@@ -87,5 +79,5 @@ def write_accel_plots(res: AccelResult, vehicle: Vehicle, out_dir: Path) -> list
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     paths.append(out_dir / "torque_speed.png")
-    _save(fig, paths[-1])
+    fig.save(paths[-1])
     return paths

@@ -4,13 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from models.params import G_MPS2, Vehicle  # noqa: E402
+from models.params import G_MPS2, Vehicle
+from reports.png_figure import PngFigure
 
 
 def write_lap_plots(res, vehicle: Vehicle, out_dir: Path) -> list[Path]:
@@ -18,7 +15,8 @@ def write_lap_plots(res, vehicle: Vehicle, out_dir: Path) -> list[Path]:
     c = res.columns
     s = c["distance_m"]
     paths = []
-    fig, ax = plt.subplots(figsize=(9, 4))
+    fig = PngFigure()  # one figure, one draw per file
+    ax = fig.axes((9, 4))
     ax.plot(s, c["speed_mps"] * 3.6, lw=1, label="speed")
     vc = np.where(np.isfinite(c["v_corner_mps"]), c["v_corner_mps"], np.nan) * 3.6
     ax.plot(s, vc, lw=0.6, ls=":", color="grey", label="cornering limit")
@@ -28,22 +26,18 @@ def write_lap_plots(res, vehicle: Vehicle, out_dir: Path) -> list[Path]:
     ax.legend()
     ax.grid(alpha=0.3)
     paths.append(out_dir / "speed.png")
-    fig.tight_layout()
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    fig.save(paths[-1])
 
-    fig, ax = plt.subplots(figsize=(5, 5))
+    ax = fig.axes((5, 5))
     ax.scatter(c["accel_lat_mps2"] / G_MPS2, c["accel_long_mps2"] / G_MPS2, s=2,
                c=c["speed_mps"], cmap="viridis")
     ax.set(xlabel="lateral acceleration [g]", ylabel="longitudinal acceleration [g]",
            title="GG diagram", aspect="equal")
     ax.grid(alpha=0.3)
     paths.append(out_dir / "gg.png")
-    fig.tight_layout()
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    fig.save(paths[-1])
 
-    fig, ax = plt.subplots(figsize=(9, 4))
+    ax = fig.axes((9, 4))
     ax.plot(s, c["p_mech_w"] / 1e3, lw=0.8, label="mechanical")
     if res.has_electrical:
         ax.plot(s, c["p_terminal_w"] / 1e3, lw=0.8, label="terminals")
@@ -52,12 +46,10 @@ def write_lap_plots(res, vehicle: Vehicle, out_dir: Path) -> list[Path]:
     ax.legend()
     ax.grid(alpha=0.3)
     paths.append(out_dir / "power.png")
-    fig.tight_layout()
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    fig.save(paths[-1])
 
     if res.has_electrical:
-        fig, ax1 = plt.subplots(figsize=(9, 4))
+        ax1 = fig.axes((9, 4), twin=True)
         ax1.plot(s, c["energy_terminal_wh"] / 1e3, label="energy at terminals")
         ax1.plot(s, c["energy_cells_wh"] / 1e3, label="energy at cells")
         ax1.set(xlabel="distance [m]", ylabel="energy [kWh]")
@@ -68,7 +60,5 @@ def write_lap_plots(res, vehicle: Vehicle, out_dir: Path) -> list[Path]:
         ax1.grid(alpha=0.3)
         ax1.set_title("energy and state of charge")
         paths.append(out_dir / "energy.png")
-        fig.tight_layout()
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
+        fig.save(paths[-1])
     return paths
