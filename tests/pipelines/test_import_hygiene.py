@@ -19,32 +19,44 @@ ROOT = Path(__file__).resolve().parents[2]
 HEAVY = ("scipy.signal", "scipy.interpolate", "pandas", "cvxpy", "duckdb", "matplotlib")
 
 # runs the CLI's own entry (Hydra app included) in this interpreter, then reports sys.modules
+# (and counts Hydra's compositions of the config)
 _PROBE = """
 import json, runpy, sys
+from hydra._internal.hydra import Hydra
 heavy = json.loads(sys.argv[1]); out = sys.argv[2]
 sys.argv = ["lapcal-sim", *json.loads(sys.argv[3]), "hydra.run.dir=" + out]
+composed = []
+compose = Hydra.compose_config
+def counting(self, *a, **k):
+    composed.append(1)
+    return compose(self, *a, **k)
+Hydra.compose_config = counting
 try:
     runpy.run_module("pipelines.sim", run_name="__main__", alter_sys=True)
 except SystemExit as exc:
     if exc.code not in (0, None):
         raise
+print("COMPOSED=" + str(len(composed)))
 print("IMPORTED=" + json.dumps(sorted(m for m in heavy if m in sys.modules)))
 """
 
 
-def _imported_by_cli(args: list[str], out: Path) -> list[str]:
+def _imported_by_cli(args: list[str], out: Path) -> tuple[list[str], int]:
+    """(the heavy modules imported, how many times Hydra composed the config)"""
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     r = subprocess.run([sys.executable, "-c", _PROBE, json.dumps(HEAVY), str(out), json.dumps(args)],
                        cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     line = [ln for ln in r.stdout.splitlines() if ln.startswith("IMPORTED=")]
     assert line, r.stdout[-2000:]
-    return json.loads(line[-1].removeprefix("IMPORTED="))
+    composed = [ln for ln in r.stdout.splitlines() if ln.startswith("COMPOSED=")]
+    return json.loads(line[-1].removeprefix("IMPORTED=")), int(composed[-1].removeprefix("COMPOSED="))
 
 
 def test_accel_without_plots_imports_no_heavy_module(tmp_path):
-    imported = _imported_by_cli(["event=accel", "vehicle=wr217e", "plots=false"], tmp_path)
+    imported, composed = _imported_by_cli(["event=accel", "vehicle=wr217e", "plots=false"], tmp_path)
     assert imported == []
+    assert composed == 1  # Hydra composes conf/sim.yaml once (not again for Hydra.get_mode)
     # and it did run: the outputs are there, the trace with the solver's columns
     summary = json.loads((tmp_path / "summary.json").read_text())
     trace = pq.read_table(tmp_path / "trace.parquet")
@@ -53,10 +65,24 @@ def test_accel_without_plots_imports_no_heavy_module(tmp_path):
 
 
 def test_accel_with_plots_imports_matplotlib_only(tmp_path):
-    imported = _imported_by_cli(["event=accel", "vehicle=wr217e", "plots=true"], tmp_path)
+    imported, _ = _imported_by_cli(["event=accel", "vehicle=wr217e", "plots=true"], tmp_path)
     assert imported == ["matplotlib"]
     assert sorted(p.name for p in tmp_path.glob("*.png")) == [
         "accel.png", "mech_power.png", "tire_power.png", "tire_torque.png", "torque_speed.png"]
+
+
+def test_single_composition_writes_what_hydra_writes(tmp_path):
+    """The plain-run path (one composition) leaves the same .hydra/ files as Hydra's own CLI
+    path (``--multirun`` excluded: ``--run`` is Hydra's flag for a single run)."""
+    args = ["event=accel", "vehicle=wr217e", "plots=false", "vehicle.mass_kg=281"]
+    fast, full = tmp_path / "fast", tmp_path / "full"
+    assert _imported_by_cli(args, fast)[1] == 1
+    assert _imported_by_cli(["--run", *args], full)[1] == 2  # Hydra.get_mode composes too
+    for name in ("config.yaml", "hydra.yaml", "overrides.yaml"):
+        a = (fast / ".hydra" / name).read_text().replace(str(fast), "<dir>")
+        b = (full / ".hydra" / name).read_text().replace(str(full), "<dir>")
+        assert a == b, name
+    assert json.loads((fast / "summary.json").read_text()) == json.loads((full / "summary.json").read_text())
 
 
 def test_trace_parquet_round_trips_columns_and_dtypes(tmp_path):
