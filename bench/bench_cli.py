@@ -4,6 +4,7 @@ without plots, measured alternately with `python -c "import numpy"` on the same 
     .venv/bin/python bench/bench_cli.py                # 7 rounds, this checkout's code
     .venv/bin/python bench/bench_cli.py --rounds 15 --exit-cost
     .venv/bin/python bench/bench_cli.py --command lapcal-sim   # the installed console script
+    .venv/bin/python bench/bench_cli.py --compare-root /tmp/old  # also an older checkout, alternately
 
 Every round runs `import numpy`, the simulation without plots, `import numpy` again and the
 simulation with plots, so a load change on a shared machine hits all of them alike. One warm-up
@@ -58,6 +59,9 @@ def main() -> None:
     ap.add_argument("--command", default=None,
                     help="the simulator command (default: `<this python> -m pipelines.sim` on this checkout)")
     ap.add_argument("--exit-cost", action="store_true", help="also measure the interpreter's exit")
+    ap.add_argument("--compare-root", type=Path, default=None,
+                    help="another checkout (e.g. `git archive <commit> | tar -x -C DIR`, its numba "
+                         "cache warmed once) whose `python -m pipelines.sim` runs in the same rounds")
     a = ap.parse_args()
 
     py = sys.executable
@@ -69,17 +73,25 @@ def main() -> None:
         "plots=false": [*sim, *SIM_ARGS, "plots=false", f"hydra.run.dir={out / 'noplots'}"],
         "plots=true": [*sim, *SIM_ARGS, "plots=true", f"hydra.run.dir={out / 'plots'}"],
     }
+    envs = {k: env for k in cmds}
+    if a.compare_root:
+        old = a.compare_root.resolve()
+        for k in ("plots=false", "plots=true"):
+            cmds[f"{k} (old)"] = [py, "-m", "pipelines.sim", *SIM_ARGS, k, f"hydra.run.dir={out / 'old'}"]
+            envs[f"{k} (old)"] = dict(os.environ, PYTHONPATH=str(old))
     print("machine: " + machine())
-    print("commands (cwd " + str(ROOT) + ", PYTHONPATH=" + str(ROOT) + "):")
+    print("commands (cwd " + str(ROOT) + "):")
     for name, c in cmds.items():
-        print(f"  {name:13s} {' '.join(c)}")
+        print(f"  {name:19s} PYTHONPATH={envs[name]['PYTHONPATH']} {' '.join(c)}")
 
     samples: dict[str, list[float]] = {k: [] for k in cmds}
     exits: list[float] = []
     order = ["import numpy", "plots=false", "import numpy", "plots=true"]
+    if a.compare_root:
+        order += ["import numpy", "plots=false (old)", "import numpy", "plots=true (old)"]
     for rnd in range(a.rounds + 1):  # round 0: warm-up, not counted
         for name in order:
-            dt, _ = _run(cmds[name], env)
+            dt, _ = _run(cmds[name], envs[name])
             if rnd:
                 samples[name].append(dt)
         if a.exit_cost:
@@ -97,12 +109,13 @@ def main() -> None:
     base_best = min(samples["import numpy"])
     base_med = statistics.median(samples["import numpy"])
     print(f"\n{a.rounds} rounds, measured under the load shown above (best / median [s]):")
-    print(f"  {'import numpy':13s} {base_best:6.3f} / {base_med:6.3f}")
-    for name in ("plots=false", "plots=true"):
+    print(f"  {'import numpy':19s} {base_best:6.3f} / {base_med:6.3f}")
+    for name in [k for k in cmds if k != "import numpy"]:
         best, med = min(samples[name]), statistics.median(samples[name])
-        verdict = "meets" if best <= TARGET_S[name] else "misses"
-        print(f"  {name:13s} {best:6.3f} / {med:6.3f}   ratio to import numpy {best / base_best:5.1f}x best, "
-              f"{med / base_med:5.1f}x median   ({verdict} the {TARGET_S[name]:.1f} s target, best-of-{a.rounds})")
+        target = TARGET_S[name.removesuffix(" (old)")]
+        verdict = "meets" if best <= target else "misses"
+        print(f"  {name:19s} {best:6.3f} / {med:6.3f}   ratio to import numpy {best / base_best:5.1f}x best, "
+              f"{med / base_med:5.1f}x median   ({verdict} the {target:.1f} s target, best-of-{a.rounds})")
     if exits:
         print(f"  interpreter exit after main(): best {min(exits) * 1e3:.0f} ms, median "
               f"{statistics.median(exits) * 1e3:.0f} ms")
