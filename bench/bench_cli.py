@@ -45,8 +45,10 @@ sys.stderr.write(f"\\nMAIN_DONE={time.monotonic()!r}\\n")
 
 
 def _run(cmd: list[str], env: dict[str, str]) -> tuple[float, str]:
+    """(wall time [s], stderr); run in the checkout named by PYTHONPATH (``-m`` puts the working
+    directory first on sys.path)."""
     t0 = time.monotonic()
-    r = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True)
+    r = subprocess.run(cmd, env=env, cwd=env["PYTHONPATH"], capture_output=True, text=True)
     t1 = time.monotonic()
     if r.returncode != 0:
         raise SystemExit(f"bench_cli: {' '.join(cmd)} failed ({r.returncode}):\n{r.stderr[-2000:]}")
@@ -80,7 +82,7 @@ def main() -> None:
             cmds[f"{k} (old)"] = [py, "-m", "pipelines.sim", *SIM_ARGS, k, f"hydra.run.dir={out / 'old'}"]
             envs[f"{k} (old)"] = dict(os.environ, PYTHONPATH=str(old))
     print("machine: " + machine())
-    print("commands (cwd " + str(ROOT) + "):")
+    print("commands (each run in the folder of its PYTHONPATH):")
     for name, c in cmds.items():
         print(f"  {name:19s} PYTHONPATH={envs[name]['PYTHONPATH']} {' '.join(c)}")
 
