@@ -124,19 +124,29 @@ def _write_outputs(res, summary: dict, vehicle, out_dir: Path, plots) -> dict:
     return summary
 
 
+#: the user errors `lapcal-sim` reports as "error: ..." with exit code 2: (module, class)
+_USER_ERRORS = (("models.params", "VehicleConfigError"), ("models.solvers.accel", "SimulationError"),
+                ("models.solvers.lap", "LapError"), ("models.track_geometry", "TrackError"))
+
+
+def _user_error_types() -> tuple[type[BaseException], ...]:
+    """The classes of ``_USER_ERRORS`` whose modules the run imported (an exception of a module
+    never imported cannot have been raised: an accel run does not import the lap solver or the
+    track modules only to name their errors), and ValueError."""
+    found = tuple(getattr(sys.modules[m], name) for m, name in _USER_ERRORS if m in sys.modules)
+    return (*found, ValueError)
+
+
 def _task(cfg: DictConfig) -> None:
     """The Hydra task of `lapcal-sim` (``_app`` wraps it in ``hydra.main``)."""
     from hydra.core.hydra_config import HydraConfig
 
-    from models.params import VehicleConfigError
-    from models.solvers.accel import SimulationError
-    from models.solvers.lap import LapError
-    from models.track import TrackError
-
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
         summary = run_event(cfg, out_dir)
-    except (VehicleConfigError, SimulationError, LapError, TrackError, ValueError) as exc:
+    except Exception as exc:
+        if not isinstance(exc, _user_error_types()):
+            raise
         print(f"lapcal-sim: error: {exc}", file=sys.stderr)
         sys.exit(2)
     keys = ("time_s", "final_speed_mps", "initial_accel_g", "power_limit_onset_s",
