@@ -102,3 +102,15 @@ def test_trace_parquet_names_a_ragged_or_2d_column(tmp_path):
         write_trace({"time_s": np.zeros(4), "speed_mps": np.zeros(3)}, tmp_path / "t.parquet")
     with pytest.raises(ValueError, match="'fx_n'.*1-D"):
         write_trace({"fx_n": np.zeros((2, 2))}, tmp_path / "t.parquet")
+
+
+def test_importing_the_stage_module_imports_no_framework():
+    """`import pipelines.sim` (as pipelines.simulate does) defers Hydra, omegaconf and numba to
+    the functions that use them."""
+    code = ("import json, sys, pipelines.sim, pipelines.config; "
+            "print(json.dumps([m for m in ('hydra', 'omegaconf', 'numba', 'models') if m in sys.modules]))")
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert json.loads(r.stdout.strip().splitlines()[-1]) == []
