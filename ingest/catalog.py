@@ -9,6 +9,13 @@ the lock file; another program holding the catalog open read-write (DuckDB's own
 waited for the same way and never overwritten. Every value from a log or
 a manifest (channel names, notes) reaches SQL as a bound parameter; the few identifiers built
 into view SQL are quoted with :func:`quote_ident`.
+
+An update that changes no content (:func:`content_digest`: the schema, the views and every
+row, timestamps of when it was written left out) leaves the catalog file as it was, byte for
+byte: an unchanged ingest changes no pipeline output. :func:`export_slice` writes one test
+day's rows as deterministic JSON (``<processed>/<day>/catalog.json``: what a day's report
+stage depends on, instead of the whole catalog); :func:`connect_readonly` opens such a slice
+like a catalog.
 """
 from __future__ import annotations
 
@@ -68,6 +75,16 @@ MIGRATIONS = [
 ]
 LOGGER_METADATA_COLUMNS = ("file", "format", "session", "vehicle", "driver", "venue", "championship", "comment",
                            "device", "started_at", "sample_rate_hz", "duration_s")
+
+
+# when a row was written, not what it says: left out of content_digest and of slices
+VOLATILE_COLUMNS = frozenset({"ingested_at", "recorded_at"})
+# machine-specific (absolute paths of this checkout): left out of slices
+LOCAL_PATH_COLUMNS = frozenset({"raw_dir", "parquet_abspath"})
+SLICE_TABLES = ("testdays", "runs", "files", "channels", "laps", "logger_metadata", "problems")
+SLICE_FORMAT = "lapcal-catalog-slice"
+SLICE_VERSION = 1
+SLICE_NAME = "catalog.json"  # <processed_root>/<testday>/catalog.json
 
 
 def quote_ident(name: str) -> str:
@@ -227,6 +244,109 @@ class Catalog:
         con.execute("CREATE VIEW corner_samples AS " + " UNION ALL ".join(parts))
 
 
+def _table_columns(con) -> dict[str, list[tuple[str, str]]]:
+    """{base table: [(column, type), ...]} in column order."""
+    tables = [r[0] for r in con.execute("SELECT table_name FROM information_schema.tables WHERE table_schema = "
+                                        "'main' AND table_type = 'BASE TABLE' ORDER BY table_name").fetchall()]
+    cols: dict[str, list[tuple[str, str]]] = {t: [] for t in tables}
+    for t, c, typ in con.execute("SELECT table_name, column_name, data_type FROM information_schema.columns "
+                                 "WHERE table_schema = 'main' ORDER BY table_name, ordinal_position").fetchall():
+        if t in cols:
+            cols[t].append((c, typ))
+    return cols
+
+
+def content_digest(con) -> str:
+    """SHA-256 over what a catalog says: its tables' columns and types, its views' SQL, and each
+    table's row count and order-free sum of row hashes (DuckDB ``hash``, so only comparable
+    within one DuckDB version: used to compare a catalog before and after one update), the
+    :data:`VOLATILE_COLUMNS` (when rows were written) left out."""
+    cols = _table_columns(con)
+    views = con.execute("SELECT view_name, sql FROM duckdb_views() WHERE NOT internal ORDER BY view_name").fetchall()
+    parts: list = [sorted(cols.items()), views]
+    for t, tcols in sorted(cols.items()):
+        keep = [quote_ident(c) for c, _ in tcols if c not in VOLATILE_COLUMNS]
+        if not keep:
+            continue
+        row = con.execute(f"SELECT count(*), sum(hash({', '.join(keep)})::HUGEINT) FROM {quote_ident(t)}").fetchone()
+        parts.append([t, row[0], str(row[1])])
+    return hashlib.sha256(json.dumps(parts, default=str).encode()).hexdigest()
+
+
+def slice_document(con, testday: str) -> dict:
+    """One test day's rows of every :data:`SLICE_TABLES` table, sorted, as a JSON-ready dict
+    (columns with their DuckDB types; the :data:`VOLATILE_COLUMNS` and the
+    :data:`LOCAL_PATH_COLUMNS` left out, so the same content gives the same bytes anywhere)."""
+    cols = _table_columns(con)
+    tables = {}
+    for t in SLICE_TABLES:
+        if t not in cols:
+            continue
+        keep = [(c, typ) for c, typ in cols[t] if c not in VOLATILE_COLUMNS | LOCAL_PATH_COLUMNS]
+        sel = ", ".join(quote_ident(c) for c, _ in keep)
+        rows = con.execute(f"SELECT {sel} FROM {quote_ident(t)} WHERE testday = ? ORDER BY ALL",
+                           [testday]).fetchall()
+        tables[t] = {"columns": [[c, typ] for c, typ in keep], "rows": [list(r) for r in rows]}
+    return {"format": SLICE_FORMAT, "version": SLICE_VERSION, "schema_version": SCHEMA_VERSION,
+            "testday": testday, "tables": tables}
+
+
+def export_slice(catalog_path: Path | str, testday: str, out_path: Path | str) -> bool:
+    """Write ``testday``'s :func:`slice_document` to ``out_path`` (JSON, sorted keys, one
+    table row a line), atomically and only when its bytes differ; returns whether it wrote."""
+    con = connect_readonly(catalog_path)
+    try:
+        doc = slice_document(con, testday)
+    finally:
+        con.close()
+    text = _slice_text(doc)
+    out = Path(out_path)
+    if out.is_file() and out.read_text(encoding="utf-8") == text:
+        return False
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, out)
+    return True
+
+
+def _slice_text(doc: dict) -> str:
+    """Deterministic JSON: keys sorted, each table row on its own line (diffable)."""
+    head = {k: v for k, v in doc.items() if k != "tables"}
+    lines = ["{"]
+    lines += [f"{json.dumps(k)}: {json.dumps(v, sort_keys=True, default=str)}," for k, v in sorted(head.items())]
+    lines.append('"tables": {')
+    names = sorted(doc["tables"])
+    for i, name in enumerate(names):
+        tab = doc["tables"][name]
+        lines.append(f"{json.dumps(name)}: {{\"columns\": {json.dumps(tab['columns'])}, \"rows\": [")
+        rows = [json.dumps(r, default=str) for r in tab["rows"]]
+        lines += [r + ("," if j < len(rows) - 1 else "") for j, r in enumerate(rows)]
+        lines.append("]}" + ("," if i < len(names) - 1 else ""))
+    lines += ["}", "}"]
+    return "\n".join(lines) + "\n"
+
+
+def _connect_slice(path: Path) -> duckdb.DuckDBPyConnection:
+    """An in-memory DuckDB holding a slice's tables (see :func:`slice_document`)."""
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{path}: not a readable catalog slice ({exc})") from exc
+    if not isinstance(doc, dict) or doc.get("format") != SLICE_FORMAT or not isinstance(doc.get("tables"), dict):
+        raise ValueError(f"{path}: not a lapcal catalog slice (expected format {SLICE_FORMAT!r})")
+    if doc.get("version") != SLICE_VERSION:
+        raise ValueError(f"{path}: catalog slice version {doc.get('version')!r}, expected {SLICE_VERSION}")
+    con = duckdb.connect(":memory:")
+    for name, tab in doc["tables"].items():
+        cols = tab["columns"]
+        con.execute(f"CREATE TABLE {quote_ident(name)} ("
+                    + ", ".join(f"{quote_ident(c)} {typ}" for c, typ in cols) + ")")
+        if tab["rows"]:
+            con.executemany(f"INSERT INTO {quote_ident(name)} VALUES ({', '.join(['?'] * len(cols))})", tab["rows"])
+    return con
+
+
 def _ensure_schema(con) -> None:
     for stmt in DDL:
         con.execute(stmt)
@@ -309,9 +429,11 @@ def open_for_update(path: Path | str, timeout_s: float | None = None):
         _acquire(lock, lock_path, timeout_s)
         try:
             remove_stale_temporaries(path)
+            before, unchanged = None, False
             if path.exists():
                 guard = _hold_duckdb_lock(path, timeout_s)
                 guard.execute("CHECKPOINT")  # fold a leftover WAL into the main file first
+                before = content_digest(guard)
                 shutil.copy2(path, tmp)
             con = duckdb.connect(str(tmp))
             try:
@@ -321,17 +443,20 @@ def open_for_update(path: Path | str, timeout_s: float | None = None):
                 try:
                     yield cat
                     cat.refresh_views()
-                    con.execute("COMMIT")
+                    unchanged = before is not None and content_digest(con) == before
+                    con.execute("ROLLBACK" if unchanged else "COMMIT")
                 except BaseException:
                     con.execute("ROLLBACK")
                     raise
-                con.execute("CHECKPOINT")
+                if not unchanged:
+                    con.execute("CHECKPOINT")
             finally:
                 con.close()
             if guard is not None:
                 guard.close()
                 guard = None
-            os.replace(tmp, path)
+            if not unchanged:  # same content: the original file stays, byte for byte
+                os.replace(tmp, path)
         finally:
             if guard is not None:
                 guard.close()
@@ -346,5 +471,9 @@ def _cleanup(tmp: Path) -> None:
 
 
 def connect_readonly(path: Path | str) -> duckdb.DuckDBPyConnection:
-    """A read-only connection to the catalog (for calibration and reports)."""
+    """A read-only connection to the catalog (for calibration and reports); a ``.json`` path
+    is a test day's slice (:func:`export_slice`), opened as an in-memory DuckDB with its tables
+    (no views, no timestamps, no absolute paths)."""
+    if Path(path).suffix == ".json":
+        return _connect_slice(Path(path))
     return duckdb.connect(str(path), read_only=True)

@@ -12,6 +12,12 @@ test day could not be ingested at all (unusable testday.yaml, a test-day id clas
 ``--keep-going`` 0 despite failed runs (they are still printed, in the JSON report, the catalog's
 problems and the test-day report): the ``ingest`` stage of ``dvc.yaml`` uses it, so one
 unreadable log does not stop every later stage of every test day; 2 on bad arguments.
+
+After each test day, its rows of the catalog are written to ``<processed>/<day>/catalog.json``
+(``ingest.catalog.export_slice``: deterministic bytes, rewritten only when they change; the
+day's report stage depends on it instead of the whole catalog); ``--no-slices`` skips that. An
+ingest that changes nothing leaves the catalog and every slice byte-identical. ``--json``
+records what this ingest did (statuses, ``elapsed_s``): it differs from one ingest to the next.
 """
 from __future__ import annotations
 
@@ -21,6 +27,8 @@ import sys
 from pathlib import Path
 
 from ingest import ingest_testday
+from ingest.catalog import SLICE_NAME, export_slice
+from ingest.testday import ID_RE
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -39,6 +47,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("-q", "--quiet", action="store_true", help="print one line per test day")
     ap.add_argument("--json", type=Path, default=None, metavar="PATH",
                     help="also write the reports (runs, problems) as JSON to PATH")
+    ap.add_argument("--no-slices", action="store_true",
+                    help=f"do not write <processed>/<day>/{SLICE_NAME} (the day's catalog rows)")
     a = ap.parse_args(argv)
     days = list(a.testdays)
     if a.all is not None:
@@ -64,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
         any_error |= not rep.ok
         any_failed |= bool(rep.by_status("failed")) or (not rep.runs and not rep.ok)
         reports.append(rep.as_dict())
+        if not a.no_slices:
+            any_failed |= not _write_slice(a.catalog, a.processed, rep.testday)
         print(rep.summary().splitlines()[0] if a.quiet else rep.summary())
     if a.json is not None:
         a.json.parent.mkdir(parents=True, exist_ok=True)
@@ -73,6 +85,19 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 0
     return 1 if any_failed or (a.strict and any_error) else 0
+
+
+def _write_slice(catalog: Path, processed: Path, testday: str) -> bool:
+    """``<processed>/<testday>/catalog.json`` from the catalog; False (printed) when it cannot."""
+    if not ID_RE.match(testday or "") or not catalog.is_file():
+        return True  # nothing catalogued under a usable id: no slice to write
+    try:
+        export_slice(catalog, testday, processed / testday / SLICE_NAME)
+    except Exception as exc:  # noqa: BLE001 - one test day never stops the others
+        print(f"lapcal-ingest: {testday}: catalog slice not written: {type(exc).__name__}: {exc}",
+              file=sys.stderr)
+        return False
+    return True
 
 
 if __name__ == "__main__":

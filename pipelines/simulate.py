@@ -11,6 +11,11 @@ Writes ``<out>/<testday>/sim/<design|calibrated>/<event>/`` (summary.json, trace
 the inputs of the report's reality-vs-expectation table, and
 ``<out>/<testday>/sim/calibrated/uncertainty.json``: the σ of that table's metrics for the
 calibrated car from its fits' standard errors (``propagate_fit_uncertainty``).
+
+``--workers N`` (default: the CPU count): the six event runs, then the propagation's ±σ
+evaluations, run in a pool of N forked processes (the solver holds the GIL, so threads would
+not overlap); ``--workers 1`` runs everything in this process. The results are the same either
+way; the propagation's nominal evaluation is the calibrated car's own event runs, not solved again.
 """
 
 from __future__ import annotations
@@ -18,6 +23,9 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import multiprocessing
+import os
+from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
 
 import yaml
@@ -125,20 +133,39 @@ def fit_sigmas(testday: str, conf_dir: Path = CONF_DIR, max_depth: int = 20) -> 
     return out
 
 
+def _metrics_of(summaries: dict) -> dict:
+    """The reality table's metrics of {event: summary} (reports.reality.METRICS)."""
+    from reports.reality import METRICS
+    return {m.key: m.get(summaries[m.event]) for m in METRICS if m.event in summaries}
+
+
+def _evaluate_task(cfgs: dict, vehicle) -> dict:
+    """The metrics of ``vehicle`` through the events of ``cfgs`` (no finish-limit search)."""
+    return _metrics_of({ev: simulate_event(cfg, vehicle, finish=False)[1] for ev, cfg in cfgs.items()})
+
+
+def _same_vehicle_config(cfgs: dict) -> bool:
+    first = next(iter(cfgs.values())).vehicle
+    return all(cfg.vehicle == first for cfg in cfgs.values())
+
+
 def propagate_fit_uncertainty(testday: str, events=EVENTS, conf_dir: Path = CONF_DIR,
                               knobs: dict | None = None, knobs_source: str = "params.yaml",
                               vehicle_name: str | None = None,
-                              sigmas: dict[str, float] | None = None, cfgs: dict | None = None):
+                              sigmas: dict[str, float] | None = None, cfgs: dict | None = None,
+                              nominal: dict | None = None, pool: Executor | None = None):
     """σ of the reality table's metrics for the calibrated car (``vehicle_name``, default
     ``calibrated/<testday>``) from its fits' standard errors (``sigmas``, default
     ``fit_sigmas``; fits that are not one numeric vehicle field are left out) by
     ``models.studies.uncertainty.propagate``; the finish-limit search is not repeated).
-    ``cfgs``: the events' composed configs when the caller has them ({event: cfg})."""
-    from models.params import vehicle_from_config
-    from models.studies.parameters import get_param
+    ``cfgs``: the events' composed configs when the caller has them ({event: cfg}).
+    ``nominal``: {event: summary} of this car already solved on these configs (the simulate
+    stage's own runs): the nominal evaluation is read from them, not solved again (the
+    finish-limit search they carry is dropped, as it is not repeated). ``pool``: the ±σ
+    evaluations run there (each car once, all submitted before any is awaited)."""
+    from models.params import VehicleConfigError, vehicle_from_config
+    from models.studies.parameters import get_param, with_params
     from models.studies.uncertainty import propagate
-    from pipelines.sim import simulate_event
-    from reports.reality import METRICS
 
     name = vehicle_name or f"calibrated/{testday}"
     cfgs = cfgs or {ev: compose_config("sim", [f"vehicle={name}", f"event={ev}"]
@@ -154,41 +181,116 @@ def propagate_fit_uncertainty(testday: str, events=EVENTS, conf_dir: Path = CONF
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             sigmas[path] = se
 
+    # a car is told apart by the values of the perturbed fields: propagate changes one at a time
+    def key(v) -> tuple:
+        return tuple(float(get_param(v, path)) for path in sigmas)
+
+    known: dict[tuple, object] = {}
+    if nominal is not None and set(nominal) >= set(cfgs) and _same_vehicle_config(cfgs):
+        known[key(vehicle)] = _metrics_of({ev: {k: v for k, v in nominal[ev].items() if k != "finish_limit"}
+                                           for ev in cfgs})
+    if pool is not None:
+        for path, se in sigmas.items():
+            p0 = float(get_param(vehicle, path))
+            for sign in (1.0, -1.0) if se else ():
+                try:
+                    v = with_params(vehicle, {path: p0 + sign * se})
+                except (VehicleConfigError, ValueError):
+                    continue  # propagate takes the one-sided difference
+                known.setdefault(key(v), pool.submit(_evaluate_task, cfgs, v))
+
     def evaluate(v):
-        summaries = {ev: simulate_event(cfg, v, finish=False)[1] for ev, cfg in cfgs.items()}
-        return {m.key: m.get(summaries[m.event]) for m in METRICS if m.event in summaries}
+        got = known.get(key(v))
+        if got is None:
+            return _evaluate_task(cfgs, v)
+        return dict(got.result() if hasattr(got, "result") else got)
 
     return propagate(vehicle, sigmas, evaluate)
 
 
 def simulate_testday(testday: str, out_root: Path, events=EVENTS, conf_dir: Path = CONF_DIR,
                      knobs: dict | None = None, knobs_source: str = "params.yaml",
-                     uncertainty: bool = True) -> dict:
+                     uncertainty: bool = True, workers: int | None = None) -> dict:
     """Run every event for both vehicles, with the ``knobs`` of ``sim_overrides``, and (unless
     ``uncertainty`` is False) the calibrated car's metrics' σ from its fits into
-    ``<out>/<day>/sim/calibrated/uncertainty.json``; returns {kind: {event: summary}}."""
+    ``<out>/<day>/sim/calibrated/uncertainty.json``; returns {kind: {event: summary}}.
+    ``workers``: processes (default :func:`default_workers`; 1 = all in this process)."""
     cal_path = conf_dir / "vehicle" / "calibrated" / f"{testday}.yaml"
     if not cal_path.is_file():
         raise FileNotFoundError(f"{cal_path}: no calibrated vehicle (run the calibrate stage first)")
     prov = (yaml.safe_load(cal_path.read_text(encoding="utf-8")) or {}).get("provenance") or {}
     vehicles = {"design": prov.get("design_vehicle", "wr217e"), "calibrated": f"calibrated/{testday}"}
-    results: dict = {}
-    cfgs: dict = {}
-    for kind, name in vehicles.items():
-        for event in events:
-            cfg = compose_config("sim", [f"vehicle={name}", f"event={event}"]
-                                 + sim_overrides(knobs, event, knobs_source))
-            cfgs.setdefault(kind, {})[event] = cfg
-            out = out_root / testday / "sim" / kind / event
-            summary = run_event(cfg, out)
-            summary.pop("vehicle_params", None)
-            results.setdefault(kind, {})[event] = summary
-    (out_root / testday / "sim" / "summaries.json").write_text(json.dumps(results, indent=2))
-    if uncertainty:
-        u = propagate_fit_uncertainty(testday, tuple(events), conf_dir, cfgs=cfgs["calibrated"])
-        (out_root / testday / "sim" / "calibrated" / "uncertainty.json").write_text(
-            json.dumps(json_safe(u.as_dict()), indent=2))
+    jobs = [(kind, name, event) for kind, name in vehicles.items() for event in events]
+    jobs.sort(key=lambda j: j[2] != "endurance")  # the longest first (its finish-limit search)
+    n = default_workers() if workers is None else max(1, int(workers))
+    pool = _fork_pool(n) if n > 1 else None
+    try:
+        futures = [(kind, event, (pool.submit if pool else _call)(
+            _event_task, name, event, sim_overrides(knobs, event, knobs_source),
+            out_root / testday / "sim" / kind / event)) for kind, name, event in jobs]
+        results: dict = {kind: {} for kind in vehicles}
+        cfgs: dict = {kind: {} for kind in vehicles}
+        for kind, event, fut in futures:
+            cfgs[kind][event], results[kind][event] = fut.result()
+        results = {kind: {ev: results[kind][ev] for ev in events} for kind in vehicles}  # as before
+        cfgs = {kind: {ev: cfgs[kind][ev] for ev in events} for kind in vehicles}
+        (out_root / testday / "sim" / "summaries.json").write_text(json.dumps(results, indent=2))
+        if uncertainty:
+            u = propagate_fit_uncertainty(testday, tuple(events), conf_dir, cfgs=cfgs["calibrated"],
+                                          nominal=results["calibrated"], pool=pool)
+            (out_root / testday / "sim" / "calibrated" / "uncertainty.json").write_text(
+                json.dumps(json_safe(u.as_dict()), indent=2))
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
     return results
+
+
+def default_workers() -> int:
+    """Processes of the simulate stage: ``LAPCAL_SIM_WORKERS``, else the CPUs this process may use."""
+    env = os.environ.get("LAPCAL_SIM_WORKERS")
+    if env:
+        try:
+            return max(1, int(env))
+        except ValueError:
+            raise ValueError(f"LAPCAL_SIM_WORKERS={env!r}: expected a whole number of processes") from None
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _fork_pool(n: int) -> Executor | None:
+    """A pool of ``n`` forked workers: they inherit this process's imports (Hydra, the solvers,
+    the plot modules), so a worker starts in milliseconds. None where fork is unavailable."""
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return None
+    import reports.accel_plots  # noqa: F401 -- imported once here, not in every worker
+    import reports.lap_plots  # noqa: F401
+    return ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("fork"))
+
+
+class _Done:
+    """A finished call with the interface of a Future (``result()``), for ``workers=1``."""
+
+    def __init__(self, value):
+        self.value = value
+
+    def result(self):
+        return self.value
+
+
+def _call(fn, *args) -> _Done:
+    return _Done(fn(*args))
+
+
+def _event_task(vehicle_name: str, event: str, overrides: list[str], out_dir: Path):
+    """One event for one vehicle into ``out_dir``: (the composed config, the summary without
+    its ``vehicle_params``)."""
+    cfg = compose_config("sim", [f"vehicle={vehicle_name}", f"event={event}", *overrides])
+    summary = run_event(cfg, out_dir)
+    summary.pop("vehicle_params", None)
+    return cfg, summary
 
 
 def design_summaries(vehicle: str, events=EVENTS, overrides: list[str] | None = None
@@ -222,11 +324,14 @@ def main(argv: list[str] | None = None) -> int:
                     help="DVC params file whose `simulate` section overrides conf/sim.yaml")
     ap.add_argument("--no-uncertainty", action="store_true",
                     help="skip propagating the fits' standard errors (2 runs per fitted field)")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="processes for the event runs and the propagation (default: "
+                         "LAPCAL_SIM_WORKERS, else the CPU count; 1 = in this process)")
     a = ap.parse_args(argv)
     knobs = load_sim_section(a.params)
     sim_overrides(knobs, "", str(a.params))  # reject a misspelt knob before any run
     res = simulate_testday(a.testday, a.out, a.events, knobs=knobs, knobs_source=str(a.params),
-                           uncertainty=not a.no_uncertainty)
+                           uncertainty=not a.no_uncertainty, workers=a.workers)
     for kind, evs in res.items():
         for ev, s in evs.items():
             print(f"{kind:10s} {ev:10s} time {s['time_s']:9.3f} s  peak elec "
