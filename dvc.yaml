@@ -34,7 +34,10 @@ stages:
       - data/raw/demo_day2
 
   ingest:
-    cmd: lapcal-ingest --all data/raw --keep-going --json data/processed/ingest_report.json
+    # incremental: unchanged runs are skipped and an unchanged day changes no byte of the catalog
+    # or of data/processed/<day>/ (its runs and its catalog slice catalog.json), so the stages of
+    # the other days stay up to date when a day is added or re-ingested (README "Pipeline")
+    cmd: lapcal-ingest --all data/raw --keep-going
     deps:
       - data/raw
       - ingest
@@ -93,10 +96,10 @@ stages:
   report:
     foreach: ${testdays}
     do:
-      cmd: lapcal-report --testday ${key}
+      # the day's own catalog rows (data/processed/<day>/catalog.json), not the whole catalog
+      cmd: lapcal-report --testday ${key} --catalog data/processed/${key}/catalog.json
       deps:
         - data/processed/${key}
-        - data/catalog.duckdb
         - data/calibrated/${key}
         - conf/vehicle/calibrated/${key}.yaml
         - outputs/${key}/sim

@@ -25,6 +25,7 @@ import json
 import logging
 import multiprocessing
 import os
+import pickle
 from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
 
@@ -144,6 +145,18 @@ def _evaluate_task(cfgs: dict, vehicle) -> dict:
     return _metrics_of({ev: simulate_event(cfg, vehicle, finish=False)[1] for ev, cfg in cfgs.items()})
 
 
+_UNPACKED: dict[bytes, dict] = {}  # a worker's configs, unpickled once (OmegaConf pickles slowly)
+
+
+def _evaluate_packed(packed: bytes, vehicle) -> dict:
+    """:func:`_evaluate_task` with the configs pickled once by the caller, not once per car."""
+    cfgs = _UNPACKED.get(packed)
+    if cfgs is None:
+        _UNPACKED.clear()
+        cfgs = _UNPACKED[packed] = pickle.loads(packed)
+    return _evaluate_task(cfgs, vehicle)
+
+
 def _same_vehicle_config(cfgs: dict) -> bool:
     first = next(iter(cfgs.values())).vehicle
     return all(cfg.vehicle == first for cfg in cfgs.values())
@@ -190,6 +203,7 @@ def propagate_fit_uncertainty(testday: str, events=EVENTS, conf_dir: Path = CONF
         known[key(vehicle)] = _metrics_of({ev: {k: v for k, v in nominal[ev].items() if k != "finish_limit"}
                                            for ev in cfgs})
     if pool is not None:
+        packed = pickle.dumps(cfgs)
         for path, se in sigmas.items():
             p0 = float(get_param(vehicle, path))
             for sign in (1.0, -1.0) if se else ():
@@ -197,7 +211,7 @@ def propagate_fit_uncertainty(testday: str, events=EVENTS, conf_dir: Path = CONF
                     v = with_params(vehicle, {path: p0 + sign * se})
                 except (VehicleConfigError, ValueError):
                     continue  # propagate takes the one-sided difference
-                known.setdefault(key(v), pool.submit(_evaluate_task, cfgs, v))
+                known.setdefault(key(v), pool.submit(_evaluate_packed, packed, v))
 
     def evaluate(v):
         got = known.get(key(v))
@@ -223,11 +237,18 @@ def simulate_testday(testday: str, out_root: Path, events=EVENTS, conf_dir: Path
     jobs = [(kind, name, event) for kind, name in vehicles.items() for event in events]
     jobs.sort(key=lambda j: j[2] != "endurance")  # the longest first (its finish-limit search)
     n = default_workers() if workers is None else max(1, int(workers))
+    # the design car's short events run here first: they load the compiled kernels, Hydra, the
+    # track and the plot modules once, which the forked workers then inherit instead of each loading them
+    warm = [j for j in jobs if n > 1 and j[0] == "design" and j[2] != "endurance"]
+
+    def submit(run, kind, name, event):
+        return kind, event, run(_event_task, name, event, sim_overrides(knobs, event, knobs_source),
+                                out_root / testday / "sim" / kind / event)
+
+    futures = [submit(_call, *j) for j in warm]
     pool = _fork_pool(n) if n > 1 else None
     try:
-        futures = [(kind, event, (pool.submit if pool else _call)(
-            _event_task, name, event, sim_overrides(knobs, event, knobs_source),
-            out_root / testday / "sim" / kind / event)) for kind, name, event in jobs]
+        futures += [submit(pool.submit if pool else _call, *j) for j in jobs if j not in warm]
         results: dict = {kind: {} for kind in vehicles}
         cfgs: dict = {kind: {} for kind in vehicles}
         for kind, event, fut in futures:
