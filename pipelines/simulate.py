@@ -282,12 +282,11 @@ def default_workers() -> int:
 
 
 def _fork_pool(n: int) -> Executor | None:
-    """A pool of ``n`` forked workers: they inherit this process's imports (Hydra, the solvers,
-    the plot modules), so a worker starts in milliseconds. None where fork is unavailable."""
+    """A pool of ``n`` forked workers: they inherit this process's imports and loaded kernels
+    (Hydra, the solvers, the plot modules the warm-up runs used), so a worker starts in
+    milliseconds. None where fork is unavailable (the jobs then run in this process)."""
     if "fork" not in multiprocessing.get_all_start_methods():
         return None
-    import reports.accel_plots  # noqa: F401 -- imported once here, not in every worker
-    import reports.lap_plots  # noqa: F401
     return ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("fork"))
 
 
