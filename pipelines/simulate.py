@@ -26,7 +26,7 @@ import logging
 import multiprocessing
 import os
 import pickle
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from pathlib import Path
 
 import yaml
@@ -198,7 +198,7 @@ def propagate_fit_uncertainty(testday: str, events=EVENTS, conf_dir: Path = CONF
     def key(v) -> tuple:
         return tuple(float(get_param(v, path)) for path in sigmas)
 
-    known: dict[tuple, object] = {}
+    known: dict[tuple, dict | Future] = {}
     if nominal is not None and set(nominal) >= set(cfgs) and _same_vehicle_config(cfgs):
         known[key(vehicle)] = _metrics_of({ev: {k: v for k, v in nominal[ev].items() if k != "finish_limit"}
                                            for ev in cfgs})
@@ -217,7 +217,7 @@ def propagate_fit_uncertainty(testday: str, events=EVENTS, conf_dir: Path = CONF
         got = known.get(key(v))
         if got is None:
             return _evaluate_task(cfgs, v)
-        return dict(got.result() if hasattr(got, "result") else got)
+        return dict(got.result() if isinstance(got, Future) else got)
 
     return propagate(vehicle, sigmas, evaluate)
 
