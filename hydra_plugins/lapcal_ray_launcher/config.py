@@ -22,8 +22,10 @@ class LapcalRayLauncherConf:
     cpus_per_job: Ray CPUs reserved by one job; jobs in flight = cluster CPUs / this.
     worker_cwd: directory each job runs in, relative to the driver's working directory (``.``:
         the driver's own), so relative paths (``cache_dir``, ``data/``, the sweep dir) mean on
-        every worker what they mean on the driver; it must exist on every node (shared storage). ``null``: stay in Ray's worker directory (use with ``runtime_env.working_dir``).
-    runtime_env: Ray runtime environment of the sweep (``env_vars``, ``working_dir``, ``py_executable``, ...).
+        every worker what they mean on the driver; it must exist on every node (shared storage).
+        ``null``: stay in Ray's worker directory (use with ``runtime_env.working_dir``).
+    runtime_env: Ray runtime environment of the sweep (``env_vars``, ``working_dir``,
+        ``py_executable``, ...).
     max_retries: resubmissions of a job whose worker process died (not of a job that raised).
     init: further keyword arguments of ``ray.init``.
     """

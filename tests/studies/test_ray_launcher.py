@@ -125,7 +125,8 @@ def test_ray_multirun_matches_joblib_and_reuses_cached_points(tmp_path, ray_head
     assert sorted(ray_jobs) == sorted(RATIOS)
     times = []
     for ratio in RATIOS:
-        # bit for bit: pandas writes floats as round-trip repr (column order may differ: a point from the cache comes back with sorted keys)
+        # bit for bit: pandas writes floats as round-trip repr (column order may differ: a point
+        # from the cache comes back with sorted keys)
         got, ref = (_metrics(j[ratio]) for j in (ray_jobs, joblib_jobs))
         assert got == ref, ratio
         cache = json.loads((ray_jobs[ratio] / "provenance.json").read_text())["cache"]
