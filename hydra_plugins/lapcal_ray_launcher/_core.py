@@ -94,7 +94,8 @@ def launch(launcher: LapcalRayLauncher, job_overrides: Sequence[Sequence[str]],
              len(job_overrides), cpus, opts.get("cpus_per_job", 1.0), sweep_dir)
     remote = ray.remote(num_cpus=float(opts.get("cpus_per_job", 1.0)),
                         max_retries=int(opts.get("max_retries", 0)))(_execute_job)
-    shared = [ray.put(context), ray.put(task), ray.put(Singleton.get_state())]
+    # put once, not serialised again for every job
+    context_ref, task_ref, state_ref = ray.put(context), ray.put(task), ray.put(Singleton.get_state())
     worker_cwd = None if opts.get("worker_cwd") is None else os.path.abspath(str(opts["worker_cwd"]))
     refs = []
     for i, overrides in enumerate(job_overrides):
@@ -105,7 +106,7 @@ def launch(launcher: LapcalRayLauncher, job_overrides: Sequence[Sequence[str]],
             sweep_config.hydra.job.id = f"{sweep_config.hydra.job.name}_{idx}"
             sweep_config.hydra.job.num = idx
             sweep_config.hydra.sweep.dir = sweep_dir
-        refs.append(remote.remote(shared[0], sweep_config, shared[1], shared[2], worker_cwd))
+        refs.append(remote.remote(context_ref, sweep_config, task_ref, state_ref, worker_cwd))
     returns = ray.get(refs)
     assert all(isinstance(r, JobReturn) for r in returns)
     return list(returns)

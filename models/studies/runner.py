@@ -15,6 +15,7 @@ import json
 import logging
 import math
 import os
+import socket
 from collections.abc import Iterable, Sequence
 from functools import lru_cache
 from pathlib import Path
@@ -81,7 +82,8 @@ class ResultCache:
         p.parent.mkdir(parents=True, exist_ok=True)
         clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                  for k, v in metrics.items()}
-        tmp = p.with_suffix(f".tmp{os.getpid()}")
+        # host and pid: unique among workers of several nodes writing one shared cache directory
+        tmp = p.with_suffix(f".tmp-{socket.gethostname()}-{os.getpid()}")
         tmp.write_text(json.dumps({"metrics": clean, "point": label or {}}, sort_keys=True))
         os.replace(tmp, p)
 
