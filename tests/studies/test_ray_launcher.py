@@ -10,12 +10,8 @@ import csv
 import json
 import os
 import shutil
-import signal
-import socket
 import subprocess
 import sys
-import tempfile
-import time
 from pathlib import Path
 
 import pytest
@@ -33,44 +29,15 @@ RATIOS = ("4.0", "4.5", "5.0", "5.5")
 SEEDED = ("4.0", "5.0")  # points the joblib run's cache hands to the Ray run
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 @pytest.fixture(scope="module")
 def ray_head():
-    """``ray start --head --block`` with 2 CPUs on a free port; yields its address. ``--block``
-    keeps the head a child of this test, so teardown stops exactly the processes it started."""
-    ray_bin = Path(sys.executable).with_name("ray")
-    if not ray_bin.exists():
-        pytest.skip(f"ray CLI not found next to {sys.executable}")
-    temp = Path(tempfile.mkdtemp(prefix="lrt", dir="/tmp"))  # short: Ray's socket paths are limited
-    port = _free_port()
-    log = (temp / "head.log").open("w")
-    head = subprocess.Popen(
-        [str(ray_bin), "start", "--head", "--block", f"--port={port}", "--num-cpus=2",
-         "--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={temp}"],
-        cwd=temp, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-        env={**os.environ, "RAY_ADDRESS": ""})
-    try:
-        deadline = time.monotonic() + 60
-        while "Ray runtime started" not in (temp / "head.log").read_text():
-            if head.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"ray start failed:\n{(temp / 'head.log').read_text()[-3000:]}")
-            time.sleep(0.2)
-        yield f"127.0.0.1:{port}", temp
-    finally:
-        if head.poll() is None:
-            os.killpg(head.pid, signal.SIGTERM)  # the head's own process group (start_new_session)
-            try:
-                head.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                os.killpg(head.pid, signal.SIGKILL)
-                head.wait(timeout=10)
-        log.close()
-        shutil.rmtree(temp, ignore_errors=True)
+    """A 2-CPU local Ray head this module starts and stops: (address, its temp dir)."""
+    from hydra_plugins.lapcal_ray_launcher._local_cluster import local_head, ray_cli
+
+    if not ray_cli().exists():
+        pytest.skip(f"ray CLI not found at {ray_cli()}")
+    with local_head(num_cpus=2) as head:
+        yield head.address, head.temp_dir
 
 
 def _multirun(cwd: Path, launcher_args: list[str], cache: str, sweep: str) -> subprocess.CompletedProcess:
