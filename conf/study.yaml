@@ -4,6 +4,8 @@
 #          | optimise_gears (Optuna sweeper, run with -m)
 # Multirun:  python -m pipelines.study -m hydra/launcher=joblib study=point \
 #              vehicle.rear.gear_ratio=4.0,4.5,5.0
+#   on Ray:  hydra/launcher=lapcal_ray [hydra.launcher.address=<head>:6379] (docs/studies.md, "Clusters")
+#   SLURM:   hydra/launcher=submitit_slurm hydra.launcher.partition=<p> ...
 defaults:
   - vehicle: wr217e
   - event: accel
