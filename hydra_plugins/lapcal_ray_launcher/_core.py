@@ -1,9 +1,11 @@
 """Ray side of the ``lapcal_ray`` launcher (imported only when a sweep is launched).
 
-The driver composes every job's config (so a bad override fails before anything is submitted),
-fixes the sweep directory once, and submits one Ray task per job; each task enters the driver's
-working directory (``worker_cwd``), restores Hydra's global state and runs the job with Hydra's
-``run_job``, which writes the job's folder and returns its ``JobReturn``.
+The driver fixes the sweep directory once and submits one Ray task per job; each task enters the
+driver's working directory (``worker_cwd``), restores Hydra's global state, composes its job's
+config (``compose=worker``: composing takes 0.1-0.5 s a job, which on the driver alone would
+serialise the sweep; ``compose=driver`` composes there, for workers that cannot read the
+driver's config search path) and runs the job with Hydra's ``run_job``, which writes the job's
+folder and returns its ``JobReturn``.
 """
 
 from __future__ import annotations
@@ -57,9 +59,21 @@ def _exits_as_errors(task_function: TaskFunction, cfg: DictConfig) -> Any:
         raise RuntimeError(f"job exited with status {exc.code}") from exc
 
 
-def _execute_job(hydra_context: HydraContext, sweep_config: DictConfig, task_function: TaskFunction,
-                 singleton_state: dict[Any, Any], worker_cwd: str | None) -> JobReturn:
-    """One job, inside a Ray worker."""
+def compose_job(hydra_context: HydraContext, config: DictConfig, overrides: Sequence[str], idx: int,
+                sweep_dir: str) -> DictConfig:
+    """The config of job ``idx``: the sweep's config with the job's overrides."""
+    sweep_config = hydra_context.config_loader.load_sweep_config(config, list(overrides))
+    with open_dict(sweep_config):
+        sweep_config.hydra.job.id = f"{sweep_config.hydra.job.name}_{idx}"
+        sweep_config.hydra.job.num = idx
+        sweep_config.hydra.sweep.dir = sweep_dir
+    return sweep_config
+
+
+def _execute_job(hydra_context: HydraContext, config: DictConfig, overrides: Sequence[str] | None,
+                 idx: int, sweep_dir: str, task_function: TaskFunction, singleton_state: dict[Any, Any],
+                 worker_cwd: str | None) -> JobReturn:
+    """One job, inside a Ray worker; ``overrides`` None: ``config`` is the job's, composed already."""
     if worker_cwd is not None:
         if not os.path.isdir(worker_cwd):
             raise FileNotFoundError(
@@ -69,6 +83,7 @@ def _execute_job(hydra_context: HydraContext, sweep_config: DictConfig, task_fun
         os.chdir(worker_cwd)
     setup_globals()
     Singleton.set_state(singleton_state)
+    sweep_config = config if overrides is None else compose_job(hydra_context, config, overrides, idx, sweep_dir)
     HydraConfig.instance().set_config(sweep_config)
     return run_job(hydra_context=hydra_context, config=sweep_config,
                    task_function=functools.partial(_exits_as_errors, task_function),
@@ -94,19 +109,24 @@ def launch(launcher: LapcalRayLauncher, job_overrides: Sequence[Sequence[str]],
              len(job_overrides), cpus, opts.get("cpus_per_job", 1.0), sweep_dir)
     remote = ray.remote(num_cpus=float(opts.get("cpus_per_job", 1.0)),
                         max_retries=int(opts.get("max_retries", 0)))(_execute_job)
+    compose = str(opts.get("compose", "worker"))
+    if compose not in ("worker", "driver"):
+        raise ValueError(f"hydra.launcher.compose = {compose!r}: expected 'worker' or 'driver'")
     # put once, not serialised again for every job
     context_ref, task_ref, state_ref = ray.put(context), ray.put(task), ray.put(Singleton.get_state())
+    config_ref = ray.put(config)
     worker_cwd = None if opts.get("worker_cwd") is None else os.path.abspath(str(opts["worker_cwd"]))
     refs = []
     for i, overrides in enumerate(job_overrides):
         idx = initial_job_idx + i
         log.info("\t#%d : %s", idx, " ".join(filter_overrides(overrides)))
-        sweep_config = context.config_loader.load_sweep_config(config, list(overrides))
-        with open_dict(sweep_config):
-            sweep_config.hydra.job.id = f"{sweep_config.hydra.job.name}_{idx}"
-            sweep_config.hydra.job.num = idx
-            sweep_config.hydra.sweep.dir = sweep_dir
-        refs.append(remote.remote(context_ref, sweep_config, task_ref, state_ref, worker_cwd))
+        if compose == "driver":
+            job_config = compose_job(context, config, overrides, idx, sweep_dir)
+            refs.append(remote.remote(context_ref, job_config, None, idx, sweep_dir, task_ref, state_ref,
+                                      worker_cwd))
+        else:
+            refs.append(remote.remote(context_ref, config_ref, list(overrides), idx, sweep_dir, task_ref,
+                                      state_ref, worker_cwd))
     returns = ray.get(refs)
     assert all(isinstance(r, JobReturn) for r in returns)
     return list(returns)

@@ -28,6 +28,9 @@ class LapcalRayLauncherConf:
         ``py_executable``, ...).
     max_retries: resubmissions of a job whose worker process died (not of a job that raised).
     init: further keyword arguments of ``ray.init``.
+    compose: where each job's config is composed: ``worker`` (in parallel; the workers read the
+        config search path, ``conf/``, at the driver's path) or ``driver`` (serial, ~0.1-0.5 s a
+        job; for workers that see the code only through ``runtime_env.working_dir``).
     """
 
     _target_: str = "hydra_plugins.lapcal_ray_launcher.launcher.LapcalRayLauncher"
@@ -37,6 +40,7 @@ class LapcalRayLauncherConf:
     worker_cwd: str | None = "."
     runtime_env: dict[str, Any] = field(default_factory=dict)
     max_retries: int = 0
+    compose: str = "worker"
     init: dict[str, Any] = field(default_factory=dict)
 
 

@@ -1,5 +1,6 @@
 """lapcal_ray launcher: a multirun on a local Ray cluster the test starts (``ray start --head``)
-and stops, against the same sweep on the joblib launcher; cached points are not recomputed.
+and stops, against the same sweep on the joblib launcher; cached points are not recomputed, and
+a second run of the sweep computes nothing.
 
 The cluster runs in its own temp dir and working directory and the sweep's driver in another, with
 a relative ``cache_dir`` and sweep dir, so the jobs only find them if the launcher runs each job
@@ -108,6 +109,15 @@ def test_ray_multirun_matches_joblib_and_reuses_cached_points(tmp_path, ray_head
     worker_logs = "".join(p.read_text(errors="replace") for p in ray_temp.glob("session_*/logs/worker-*.out"))
     for ratio in RATIOS:
         assert f"outputs: {ray_jobs[ratio]}" in worker_logs, ratio
+
+    # Again, the configs composed on the driver this time: every point from the cache, same numbers.
+    _multirun(tmp_path, ["hydra/launcher=lapcal_ray", f"hydra.launcher.address={address}",
+                         "hydra.launcher.compose=driver"], "cache_ray", "ray_again")
+    again = _jobs(tmp_path / "ray_again")
+    for ratio in RATIOS:
+        cache = json.loads((again[ratio] / "provenance.json").read_text())["cache"]
+        assert (cache["hits"], cache["misses"]) == (1, 0), ratio
+        assert _metrics(again[ratio]) == _metrics(joblib_jobs[ratio]), ratio
 
 
 def test_a_job_that_exits_fails_like_one_that_raises():
