@@ -144,3 +144,11 @@ def test_ray_init_arguments_from_the_launcher_options(monkeypatch):
                                                               "namespace": "lapcal"}
     monkeypatch.setenv("RAY_ADDRESS", "10.0.0.1:6379")
     assert "num_cpus" not in init_kwargs({"address": None, "num_cpus": 2})
+
+
+def test_a_node_without_the_driver_directory_names_it(tmp_path):
+    from hydra_plugins.lapcal_ray_launcher._core import _execute_job
+
+    missing = str(tmp_path / "not_mounted")
+    with pytest.raises(FileNotFoundError, match="not_mounted.*hydra.launcher.worker_cwd"):
+        _execute_job(None, None, None, 0, str(tmp_path), None, {}, missing)
