@@ -6,7 +6,10 @@ guards its divisions itself and the solvers check their results (a car that neve
 pack that cannot deliver, a lap that cannot be held raise with a message).
 ``cache=True``: compiled code is kept on disk (see ``models/__init__.py`` for the cache folder).
 ``jit_inline`` functions are inlined into their callers at numba IR level: the parameter tuple is
-then never passed through a call.
+then never passed through a call. ``jit_loop`` functions (the solvers' loops) are compiled without
+numba's runtime (``_nrt=False``): they cannot allocate, and the reference counting numba would
+otherwise do on every array held by a variable (the parameter tuple's OCV table, the work array)
+at every inlined call is gone (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -27,9 +30,13 @@ if TYPE_CHECKING:
     # dispatches on the runtime argument types; the annotations are for readers and mypy only).
     def jit(fn: F, /) -> F: ...
     def jit_inline(fn: F, /) -> F: ...
+    def jit_loop(fn: F, /) -> F: ...
 else:
     jit = partial(njit, cache=True, error_model="numpy")
     jit_inline = partial(njit, cache=True, inline="always", error_model="numpy")
+    # the solvers' inner loops: compiled without numba's runtime, so no reference counting at
+    # all (every array a loop reads, its scratch included, is allocated by the caller)
+    jit_loop = partial(jit, _nrt=False)
 
 
 def py_func(fn: F) -> F:

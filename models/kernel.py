@@ -40,6 +40,7 @@ class VehicleKernel(NamedTuple):
     mu_lat: float
     load_sens: float
     ref_load_n: float
+    log_ref_load: float  # log(ref_load_n): the load sensitivity's shared term (models/tire.py)
     c_df: float
     c_d: float
     area_m2: float
@@ -103,7 +104,8 @@ def pack(v: Vehicle) -> VehicleKernel:
         track_f_m=float(v.track_front_m), track_r_m=float(v.track_rear_m), swd=float(v.swd),
         lltd_front=float(lltd), c_rr=float(v.rolling_resistance), radius_m=float(v.tire_radius_m),
         mu_long=float(v.mu_long), mu_lat=float(v.mu_lat), load_sens=float(v.load_sensitivity),
-        ref_load_n=float(v.reference_load_n), c_df=float(v.c_df), c_d=float(v.c_d),
+        ref_load_n=float(v.reference_load_n), log_ref_load=math.log(float(v.reference_load_n)),
+        c_df=float(v.c_df), c_d=float(v.c_d),
         area_m2=float(v.frontal_area_m2), cp=float(v.cp), rho=float(v.air_density_kgpm3),
         driven=pair(lambda a: float(a.driven)),
         ideal=pair(lambda a: float(a.driven and a.motor is None)),

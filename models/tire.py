@@ -19,12 +19,20 @@ from models.jit import jit_inline
 @jit_inline
 def friction_force_n(mu_ref: float, fz_n: float, ref_load_n: float, sensitivity: float) -> float:
     """Peak friction force [N] of one tire at normal load fz_n [N] (0 for a lifted wheel)."""
+    return mu_ref * load_sensitive_force_n(fz_n, math.log(ref_load_n), sensitivity)
+
+
+@jit_inline
+def load_sensitive_force_n(fz_n: float, log_ref_load: float, sensitivity: float) -> float:
+    """F_z (F_z / F_z,ref) ** -s [N] (the peak force at mu_ref = 1) from log(F_z,ref) [log N]:
+    written F_z exp(-s (log F_z - log F_z,ref)), one log and one exp instead of ``pow`` (≈ 30 %
+    cheaper; within a few 1e-16 of it, docs/performance.md). 0 for a lifted wheel."""
     if fz_n <= 0.0:
         return 0.0
     if sensitivity == 0.0:
-        return mu_ref * fz_n
-    scale: float = (fz_n / ref_load_n) ** (-sensitivity)
-    return mu_ref * fz_n * scale
+        return fz_n
+    force: float = fz_n * math.exp(-sensitivity * (math.log(fz_n) - log_ref_load))
+    return force
 
 
 @jit_inline

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 from models.jit import FloatArray, jit_inline
 from models.load_transfer import corner_loads
-from models.tire import ellipse_remaining_fx_n, friction_force_n
+from models.tire import ellipse_remaining_fx_n, load_sensitive_force_n
 
 if TYPE_CHECKING:
     from models.kernel import VehicleKernel
@@ -37,10 +37,10 @@ def longitudinal_capacity(p: VehicleKernel, fz: FloatArray, ay_mps2: float, out_
     """
     worst = 0.0
     for k in range(4):  # mu(Fz) F_z for both directions share the load-sensitivity factor
-        if k % 2 == 1 and fz[k] == fz[k - 1]:  # equal loads across the axle (a straight): one pow
+        if k % 2 == 1 and fz[k] == fz[k - 1]:  # equal loads across the axle: one exp/log
             out_fx_cap[k] = out_fx_cap[k - 1]
         else:
-            out_fx_cap[k] = friction_force_n(1.0, fz[k], p.ref_load_n, p.load_sens)
+            out_fx_cap[k] = load_sensitive_force_n(fz[k], p.log_ref_load, p.load_sens)
     if ay_mps2 == 0.0:
         for k in range(4):
             out_fy[k] = 0.0

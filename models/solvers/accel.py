@@ -37,7 +37,7 @@ from models.drive import (
     W_MOTOR,
     motor_states,
 )
-from models.jit import FloatArray, jit
+from models.jit import FloatArray, jit, jit_loop
 from models.kernel import MODEL_CODES, pack
 from models.params import G_MPS2, Vehicle
 from models.solvers.quasi_static import max_accel
@@ -73,8 +73,17 @@ def accel_kernel(p: VehicleKernel, model: int, dt: float, distance_m: float, tol
                  out: FloatArray) -> tuple[int, int]:
     """Integrate from rest to distance_m; fills rows of out, returns (rows, nonconverged).
     e0_f, e0_r: I²t budget used at the start [A² s] (models/current_budget.py; 0: cold)."""
+    return _accel_loop(p, model, dt, distance_m, tol, max_iter, v_tol, v_iter, e0_f, e0_r, out,
+                       np.zeros((N_WORK_ROWS, 4)))
+
+
+@jit_loop
+def _accel_loop(p: VehicleKernel, model: int, dt: float, distance_m: float, tol: float,
+                max_iter: int, v_tol: float, v_iter: int, e0_f: float, e0_r: float,
+                out: FloatArray, w: FloatArray) -> tuple[int, int]:
+    """``accel_kernel``'s time loop, without reference counting (``jit_loop``); w: the work
+    array (``models.drive``)."""
     n_max = out.shape[0]
-    w = np.zeros((N_WORK_ROWS, 4))
     v = 0.0
     x = 0.0
     a = 0.0

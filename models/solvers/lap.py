@@ -30,12 +30,13 @@ axle follows ``lltd_front``, and the pack's SOC is frozen within one pass of the
 Size (~700 lines, over the ~500 guideline): one solver. The compiled backward, forward and
 energy passes share inlined helpers and the node layout; the Python driver around them (profile
 reuse across laps, the I²t current-limit fixed point, the result object) is the part that could
-move out, with the corner-table cache planned in issue 14.
+move out. The corner table is cached per (vehicle, model, voltage, size): ``_corner_table``.
 """
 
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -60,7 +61,7 @@ from models.drive import (
     motor_states,
     regen_charge_scale,
 )
-from models.jit import FloatArray, jit, jit_inline
+from models.jit import FloatArray, jit, jit_inline, jit_loop
 from models.kernel import MODEL_CODES, VehicleKernel, pack
 from models.params import G_MPS2, Vehicle
 from models.road_load import resistance_n, road_load_n
@@ -98,7 +99,7 @@ class LapError(ValueError):
 _Profile = tuple[FloatArray, FloatArray, int, FloatArray, FloatArray]
 
 
-@jit
+@jit_inline
 def _corner_feasible(p: VehicleKernel, model: int, v: float, kappa: float, v_dc: float,
                      w: FloatArray) -> bool:
     """Can the car hold speed v on curvature kappa (lateral grip, and drive left for drag)?"""
@@ -120,7 +121,13 @@ def _corner_feasible(p: VehicleKernel, model: int, v: float, kappa: float, v_dc:
 def corner_speed_table(p: VehicleKernel, model: int, kappas: FloatArray, v_dc: float,
                        out_v: FloatArray) -> None:
     """Cornering-limited speed [m/s] for each |kappa| in kappas (bisection to 1e-4 m/s)."""
-    w = np.zeros((N_WORK_ROWS, 4))
+    _corner_table_loop(p, model, kappas, v_dc, out_v, np.zeros((N_WORK_ROWS, 4)))
+
+
+@jit_loop
+def _corner_table_loop(p: VehicleKernel, model: int, kappas: FloatArray, v_dc: float,
+                       out_v: FloatArray, w: FloatArray) -> None:
+    """``corner_speed_table``'s bisections, without reference counting (``jit_loop``)."""
     for j in range(kappas.shape[0]):
         k = kappas[j]
         lo, hi = 0.0, V_CEILING_MPS
@@ -138,7 +145,7 @@ def corner_speed_table(p: VehicleKernel, model: int, kappas: FloatArray, v_dc: f
         out_v[j] = lo
 
 
-@jit
+@jit_inline
 def _interp_corner(tab_logk: FloatArray, tab_logv: FloatArray, kappa: float) -> float:
     k = abs(kappa)
     if k < KAPPA_MIN_1PM:
@@ -231,8 +238,19 @@ def standing_profile(p: VehicleKernel, model: int, kappa: FloatArray, grade: Flo
     """A closed lap from rest at the line: forward from 0 m/s, capped by the flying lap's profile
     (which already brakes for everything ahead), until it merges into it; the flying lap's
     speeds and forces from there on. Returns (non-converged solves, merge node)."""
+    return _standing_loop(p, model, kappa, grade, ds, v_fly, vc, fx_fly, full_fly, soc_start, elec,
+                          tol, max_iter, v_tol, v_iter, ilim, v_out, fx_out, full_out,
+                          np.zeros((N_WORK_ROWS, 4)))
+
+
+@jit_loop
+def _standing_loop(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatArray, ds: float,
+                   v_fly: FloatArray, vc: FloatArray, fx_fly: FloatArray, full_fly: FloatArray,
+                   soc_start: float, elec: bool, tol: float, max_iter: int, v_tol: float,
+                   v_iter: int, ilim: FloatArray, v_out: FloatArray, fx_out: FloatArray,
+                   full_out: FloatArray, w: FloatArray) -> tuple[int, int]:
+    """``standing_profile`` without reference counting (``jit_loop``)."""
     n = kappa.shape[0]
-    w = np.zeros((N_WORK_ROWS, 4))
     for i in range(n):
         v_out[i] = v_fly[i]
         full_out[i] = full_fly[i]
@@ -255,8 +273,22 @@ def speed_profile(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatA
     energy pass reuses those forces: they are what the limits allowed). Nodes where the car must
     brake harder than it coasts, or holds a steady cornering limit, need no acceleration solve.
     Returns non-converged load-transfer solves. Open tracks start at v_start and end free."""
+    return _speed_profile_loop(p, model, kappa, grade, ds, closed, v_start, tab_logk, tab_logv,
+                               soc_start, elec, tol, max_iter, v_tol, v_iter, ilim, v_out, vc_out,
+                               fx_out, full_out, np.zeros((N_WORK_ROWS, 4)),
+                               np.empty(kappa.shape[0]))
+
+
+@jit_loop
+def _speed_profile_loop(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatArray,
+                        ds: float, closed: bool, v_start: float, tab_logk: FloatArray,
+                        tab_logv: FloatArray, soc_start: float, elec: bool, tol: float,
+                        max_iter: int, v_tol: float, v_iter: int, ilim: FloatArray,
+                        v_out: FloatArray, vc_out: FloatArray, fx_out: FloatArray,
+                        full_out: FloatArray, w: FloatArray, bwd: FloatArray) -> int:
+    """``speed_profile`` without reference counting (``jit_loop``); w: the work array, bwd: the
+    backward pass's speeds (n)."""
     n = kappa.shape[0]
-    w = np.zeros((N_WORK_ROWS, 4))
     for i in range(n):
         vc_out[i] = _interp_corner(tab_logk, tab_logv, kappa[i])
     if closed:
@@ -272,7 +304,6 @@ def speed_profile(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatA
     steps = n if closed else n - 1
     # backward first: the highest speed at each node from which every corner ahead can still be
     # made; then forward, capped by it, so every segment of the result is drivable both ways
-    bwd = np.empty(n)
     if closed:
         bwd[i0] = vc_out[i0]
         start = i0
@@ -316,8 +347,20 @@ def energy_pass(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatArr
     end front, rear [A² s]). Pulse current: ilim[i] is the phase-current limit the profile was
     solved with; the I²t state is integrated from (e0_f, e0_r) along the nodes' times and
     ilim_next[i] receives the limit that state allows over node i's time step."""
+    return _energy_loop(p, model, kappa, grade, ds, closed, v, vc, fx_full, full, v_next, soc0, lap,
+                        t0, e_term0, e_cell0, ilim, e0_f, e0_r, ilim_next, out,
+                        np.zeros((N_WORK_ROWS, 4)))
+
+
+@jit_loop
+def _energy_loop(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatArray, ds: float,
+                 closed: bool, v: FloatArray, vc: FloatArray, fx_full: FloatArray,
+                 full: FloatArray, v_next: float, soc0: float, lap: float, t0: float,
+                 e_term0: float, e_cell0: float, ilim: FloatArray, e0_f: float, e0_r: float,
+                 ilim_next: FloatArray, out: FloatArray,
+                 w: FloatArray) -> tuple[float, float, float, float, float, float, float]:
+    """``energy_pass`` without reference counting (``jit_loop``); w: the work array."""
     n = v.shape[0]
-    w = np.zeros((N_WORK_ROWS, 4))
     soc = soc0
     elec = p.has_acc and (p.ideal[0] + p.ideal[1] < p.driven[0] + p.driven[1])
     ocv = ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc) if p.has_acc else math.nan
@@ -541,16 +584,58 @@ def column_names() -> list[str]:
     return names
 
 
+# --- corner-speed table cache: the table depends on the packed vehicle, the model, the DC voltage
+# it is solved at and its size only (its curvature grid is fixed: KAPPA_MIN_1PM .. 0.5 1/m), not
+# on the track; so laps, studies and tunings that drive the same car at the same voltage share
+# one. Keyed by every field of the VehicleKernel (arrays by dtype, shape and bytes): a car that
+# differs in any parameter is a different key.
+_CORNER_CACHE: OrderedDict[tuple[object, ...], tuple[FloatArray, FloatArray]] = OrderedDict()
+CORNER_CACHE_SIZE = 64  # tables kept (least recently used dropped); each 2 x table_points floats
+_corner_stats = {"hits": 0, "misses": 0}
+
+
+def corner_table_key(p: VehicleKernel, model: int, v_dc: float, points: int) -> tuple[object, ...]:
+    """The corner table's cache key: every input it depends on (hashable)."""
+    fields = tuple((f.dtype.str, f.shape, f.tobytes()) if isinstance(f, np.ndarray) else f
+                   for f in p)
+    return fields, int(model), float(v_dc), int(points)
+
+
+def corner_table_cache_info() -> dict[str, int]:
+    """Hits, misses and tables held by the corner-table cache (since the last clear)."""
+    return {**_corner_stats, "size": len(_CORNER_CACHE)}
+
+
+def clear_corner_table_cache() -> None:
+    """Forget every cached corner table (and the hit/miss counts)."""
+    _CORNER_CACHE.clear()
+    _corner_stats.update(hits=0, misses=0)
+
+
 def _corner_table(p: VehicleKernel, model: int, ocv: float, points: int) -> tuple[FloatArray, FloatArray]:
+    """(log kappa, log v_corner) of the cornering limit, from the cache when this car, model,
+    voltage and size were tabulated before (copies: callers may write into them)."""
+    v_dc = ocv if math.isfinite(ocv) else 1e9
+    key = corner_table_key(p, model, v_dc, points)
+    hit = _CORNER_CACHE.get(key)
+    if hit is not None:
+        _CORNER_CACHE.move_to_end(key)
+        _corner_stats["hits"] += 1
+        return hit[0].copy(), hit[1].copy()
+    _corner_stats["misses"] += 1
     kappas = np.geomspace(KAPPA_MIN_1PM, 0.5, points)
     vtab = np.empty(points)
-    corner_speed_table(p, model, kappas, ocv if math.isfinite(ocv) else 1e9, vtab)
+    corner_speed_table(p, model, kappas, v_dc, vtab)
     if not np.all(np.isfinite(vtab[-1:])) or vtab[-1] <= 0:
         raise LapError("the car cannot hold even a 2 m radius turn at walking pace: check mu_lat "
                        "and mass")
     vtab = np.minimum(vtab, V_CEILING_MPS)
     vtab = np.maximum(vtab, 1e-3)
-    return np.log(kappas), np.log(vtab)
+    table = (np.log(kappas), np.log(vtab))
+    _CORNER_CACHE[key] = table
+    while len(_CORNER_CACHE) > CORNER_CACHE_SIZE:
+        _CORNER_CACHE.popitem(last=False)
+    return table[0].copy(), table[1].copy()
 
 
 def _check_pack(vehicle: Vehicle, p: VehicleKernel) -> None:
