@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import Any
 
 import numpy as np
 
@@ -37,9 +38,10 @@ def write_perf_map() -> None:
     for obj in gc.get_objects():
         if isinstance(obj, CPUDispatcher):
             for cres in obj.overloads.values():  # a cached library lists no functions: the entry
-                a = cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
+                res: Any = cres
+                a = res.library.get_pointer_to_function(res.fndesc.llvm_func_name)
                 if a:
-                    addrs.setdefault(a, cres.fndesc.qualname)
+                    addrs.setdefault(a, res.fndesc.qualname)
     lib = nrt.rtsys.library
     for f in lib.get_defined_functions():
         if not f.is_declaration and (a := lib.get_pointer_to_function(f.name)):
