@@ -3,10 +3,14 @@ disk), on the study vehicle WR-217e and the bundled ~1 km FSAE autocross lap (0.
 
     .venv/bin/python bench/bench_lap.py [--quick]
 
-Targets (issue 4): one autocross lap <= 5 ms; a full 22 km endurance with the electrical model
-<= 50 ms (2-core machine). The 30-80 kW power-limit sweep (11 endurances) and the pack sizing
-(Ns 24-36 x Np 12-30 at 40 kW) have no target; their times are printed for the record.
-Prints medians and best of N; asserts nothing. --quick: fewer repeats, no sizing.
+Targets (issue 14, 2-core machine): one autocross lap <= 1 ms; a full 22 km endurance with the
+electrical model <= 10 ms (issue 4's were 5 ms and 50 ms). The 30-80 kW power-limit sweep (11
+endurances) and the pack sizing (Ns 24-36 x Np 12-30 at 40 kW) have no target; their times are
+printed for the record. Prints wall medians and best of N and the median process CPU time (the
+figure to read when the machine is shared); asserts nothing. The corner-speed table is cached per
+(vehicle, model, voltage, size) (models/solvers/lap.py): the "cold table" row clears that cache
+before every lap, the others reuse it as repeated laps, studies and tunings of one car do.
+--quick: fewer repeats, no sizing.
 """
 
 from __future__ import annotations
@@ -14,10 +18,10 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from timing import machine, time_call
+from timing import machine, time_call, time_call_cpu
 
 from models.params import replace_paths
-from models.solvers.lap import LapSettings, run_laps
+from models.solvers.lap import LapSettings, clear_corner_table_cache, run_laps
 from models.studies.pack_sizing import PackSizer
 from models.studies.power_limit_sweep import Endurance, power_limit_sweep
 from models.track import load_track
@@ -25,11 +29,12 @@ from pipelines.config import load_vehicle
 
 
 def _line(label: str, med_s: float, best_s: float, n: int, target_s: float | None = None,
-          extra: str = "") -> None:
+          extra: str = "", cpu_s: float | None = None) -> None:
     tgt = ""
     if target_s is not None:
         tgt = f"  target <= {target_s * 1e3:g} ms: {'met' if med_s <= target_s else 'MISSED'}"
-    print(f"{label:44s} median {med_s * 1e3:9.1f} ms  best {best_s * 1e3:9.1f} ms  "
+    cpu = f"  cpu {cpu_s * 1e3:8.3f} ms" if cpu_s is not None else ""
+    print(f"{label:44s} median {med_s * 1e3:9.3f} ms  best {best_s * 1e3:9.3f} ms{cpu}  "
           f"(N={n}){tgt}{extra}")
 
 
@@ -45,22 +50,29 @@ def main() -> None:
     settings = LapSettings()
 
     n = 20 if args.quick else 100
-    med, best = time_call(lambda: run_laps(car, track, n_laps=1, standing_start=True,
-                                       settings=settings), n)
-    _line("autocross lap (standing, electrical)", med, best, n, 5e-3)
-    med, best = time_call(lambda: run_laps(car, track, n_laps=1, standing_start=False,
-                                       settings=settings), n)
-    _line("flying lap (electrical)", med, best, n)
+    med, best, cpu = time_call_cpu(lambda: run_laps(car, track, n_laps=1, standing_start=True,
+                                                    settings=settings), n)
+    _line("autocross lap (standing, electrical)", med, best, n, 1e-3, cpu_s=cpu)
+    med, best, cpu = time_call_cpu(lambda: run_laps(car, track, n_laps=1, standing_start=False,
+                                                    settings=settings), n)
+    _line("flying lap (electrical)", med, best, n, cpu_s=cpu)
+
+    def cold() -> None:
+        clear_corner_table_cache()
+        run_laps(car, track, n_laps=1, standing_start=True, settings=settings)
+
+    med, best, cpu = time_call_cpu(cold, n)
+    _line("autocross lap, cold corner table", med, best, n, cpu_s=cpu)
 
     endu = replace_paths(car, {"power_limit.software_limit_w": 40e3})
     laps = Endurance().n_laps(track)
     n = 5 if args.quick else 20
-    med, best = time_call(lambda: run_laps(endu, track, n_laps=laps, standing_start=True,
-                                       settings=settings), n)
+    med, best, cpu = time_call_cpu(lambda: run_laps(endu, track, n_laps=laps, standing_start=True,
+                                                    settings=settings), n)
     res = run_laps(endu, track, n_laps=laps, standing_start=True, settings=settings)
-    _line(f"endurance {laps} laps, 40 kW (electrical)", med, best, n, 50e-3,
+    _line(f"endurance {laps} laps, 40 kW (electrical)", med, best, n, 10e-3,
           f"  [{res.profiles_computed} speed profiles, "
-          f"{1e6 * med / (laps * track.curvature_1pm.size):.2f} us/node]")
+          f"{1e6 * cpu / (laps * track.curvature_1pm.size):.3f} us CPU/node]", cpu_s=cpu)
 
     # --- pulse current (models/current_budget.py): 200 A continuous, 280 A for 2 s (guide's car)
     pulse = {f"{a}.motor.{k}": val for a in ("front", "rear")

@@ -29,3 +29,18 @@ def machine() -> str:
         pass
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return f"{cpu}, {os.cpu_count()} cores, load {load:.2f}, python {platform.python_version()}"
+
+
+def time_call_cpu(fn, repeat: int = 200) -> tuple[float, float, float]:
+    """(wall median, wall best, CPU median) [s] of fn() over ``repeat`` calls after one warm-up
+    call. The process CPU time (``time.process_time``) is the figure to read on a shared, loaded
+    machine: it leaves out the time the process waited for a core."""
+    fn()
+    wall, cpu = [], []
+    for _ in range(repeat):
+        c0 = time.process_time()
+        t0 = time.perf_counter()
+        fn()
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall), min(wall), statistics.median(cpu)
