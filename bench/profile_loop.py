@@ -3,7 +3,9 @@
     python bench/profile_loop.py lap|accel|endurance [--seconds 10]
 
 ``lap``: 1 km autocross at 0.5 m, WR-217e, standing start; ``accel``: the 75 m accel kernel of
-WR-217e; ``endurance``: 22 laps at 40 kW. Prints calls and the mean time per call. The exact
+WR-217e; ``endurance``: 22 laps at 40 kW. Prints calls and the mean wall and process CPU time per call
+(the CPU time is the figure to compare on a shared machine). Runs on older checkouts as well
+(it uses only ``run_laps`` and ``accel_kernel``), for before/after comparisons. The exact
 ``perf`` commands are in docs/performance.md.
 """
 
@@ -85,11 +87,14 @@ def main() -> None:
     print("warm", flush=True)
     n = 0
     t0 = time.perf_counter()
+    c0 = time.process_time()
     while time.perf_counter() - t0 < args.seconds:
         fn()
         n += 1
     dt = time.perf_counter() - t0
-    print(f"{args.event}: {n} calls, {1e3 * dt / n:.3f} ms per call")
+    dc = time.process_time() - c0
+    print(f"{args.event}: {n} calls, {1e3 * dt / n:.3f} ms per call (wall), "
+          f"{1e3 * dc / n:.3f} ms CPU per call")
 
 
 if __name__ == "__main__":
