@@ -273,21 +273,47 @@ def speed_profile(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatA
     energy pass reuses those forces: they are what the limits allowed). Nodes where the car must
     brake harder than it coasts, or holds a steady cornering limit, need no acceleration solve.
     Returns non-converged load-transfer solves. Open tracks start at v_start and end free."""
-    return _speed_profile_loop(p, model, kappa, grade, ds, closed, v_start, tab_logk, tab_logv,
-                               soc_start, elec, tol, max_iter, v_tol, v_iter, ilim, v_out, vc_out,
-                               fx_out, full_out, np.zeros((N_WORK_ROWS, 4)),
-                               np.empty(kappa.shape[0]))
+    w = np.zeros((N_WORK_ROWS, 4))
+    bwd = np.empty(kappa.shape[0])
+    bad, i0 = _backward_loop(p, model, kappa, grade, ds, closed, tab_logk, tab_logv, tol, max_iter,
+                             vc_out, bwd, w)
+    return _forward_loop(p, model, kappa, grade, ds, closed, v_start, i0, bad, bwd, vc_out,
+                         soc_start, elec, tol, max_iter, v_tol, v_iter, ilim, v_out, fx_out,
+                         full_out, w)
+
+
+@jit
+def forward_profile(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatArray, ds: float,
+                    closed: bool, v_start: float, i0: int, bad_backward: int, bwd: FloatArray,
+                    vc: FloatArray, soc_start: float, elec: bool, tol: float, max_iter: int,
+                    v_tol: float, v_iter: int, ilim: FloatArray, v_out: FloatArray,
+                    fx_out: FloatArray, full_out: FloatArray) -> int:
+    """``speed_profile``'s forward pass alone, from a backward pass computed before
+    (``backward_profile``: its speeds bwd, cornering limits vc, start node i0 and non-converged
+    solves). The same profile as ``speed_profile``: the backward pass depends on neither the
+    state of charge nor the current limits, so an endurance's profiles can share one."""
+    return _forward_loop(p, model, kappa, grade, ds, closed, v_start, i0, bad_backward, bwd, vc,
+                         soc_start, elec, tol, max_iter, v_tol, v_iter, ilim, v_out, fx_out,
+                         full_out, np.zeros((N_WORK_ROWS, 4)))
+
+
+@jit
+def backward_profile(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatArray, ds: float,
+                     closed: bool, tab_logk: FloatArray, tab_logv: FloatArray, tol: float,
+                     max_iter: int, vc_out: FloatArray, bwd_out: FloatArray) -> tuple[int, int]:
+    """``speed_profile``'s cornering limits (vc_out) and backward pass (bwd_out: the highest speed
+    at each node from which every corner ahead can still be made). Returns (non-converged
+    braking solves, the node the passes start at)."""
+    return _backward_loop(p, model, kappa, grade, ds, closed, tab_logk, tab_logv, tol, max_iter,
+                          vc_out, bwd_out, np.zeros((N_WORK_ROWS, 4)))
 
 
 @jit_loop
-def _speed_profile_loop(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatArray,
-                        ds: float, closed: bool, v_start: float, tab_logk: FloatArray,
-                        tab_logv: FloatArray, soc_start: float, elec: bool, tol: float,
-                        max_iter: int, v_tol: float, v_iter: int, ilim: FloatArray,
-                        v_out: FloatArray, vc_out: FloatArray, fx_out: FloatArray,
-                        full_out: FloatArray, w: FloatArray, bwd: FloatArray) -> int:
-    """``speed_profile`` without reference counting (``jit_loop``); w: the work array, bwd: the
-    backward pass's speeds (n)."""
+def _backward_loop(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatArray, ds: float,
+                   closed: bool, tab_logk: FloatArray, tab_logv: FloatArray, tol: float,
+                   max_iter: int, vc_out: FloatArray, bwd: FloatArray,
+                   w: FloatArray) -> tuple[int, int]:
+    """``backward_profile`` without reference counting (``jit_loop``); w: the work array."""
     n = kappa.shape[0]
     for i in range(n):
         vc_out[i] = _interp_corner(tab_logk, tab_logv, kappa[i])
@@ -326,8 +352,20 @@ def _speed_profile_loop(p: VehicleKernel, model: int, kappa: FloatArray, grade: 
             bwd[pv] = min(bwd[pv], vp)
         else:
             bwd[pv] = vp
+    return bad, i0
+
+
+@jit_loop
+def _forward_loop(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatArray, ds: float,
+                  closed: bool, v_start: float, i0: int, bad_backward: int, bwd: FloatArray,
+                  vc: FloatArray, soc_start: float, elec: bool, tol: float, max_iter: int,
+                  v_tol: float, v_iter: int, ilim: FloatArray, v_out: FloatArray,
+                  fx_out: FloatArray, full_out: FloatArray, w: FloatArray) -> int:
+    """``forward_profile`` without reference counting (``jit_loop``); w: the work array."""
+    n = kappa.shape[0]
+    bad = bad_backward
     v0 = bwd[i0] if closed else min(v_start, bwd[0])
-    nb, _ = forward_pass(p, model, kappa, grade, ds, closed, i0, v0, bwd, vc_out, soc_start, elec,
+    nb, _ = forward_pass(p, model, kappa, grade, ds, closed, i0, v0, bwd, vc, soc_start, elec,
                          tol, max_iter, v_tol, v_iter, False, ilim, v_out, fx_out, full_out, w)
     bad += nb
     if not closed:
@@ -607,9 +645,11 @@ def corner_table_cache_info() -> dict[str, int]:
 
 
 def clear_corner_table_cache() -> None:
-    """Forget every cached corner table (and the hit/miss counts)."""
+    """Forget every cached corner table and backward pass (and the hit/miss counts)."""
     _CORNER_CACHE.clear()
     _corner_stats.update(hits=0, misses=0)
+    _BACKWARD_CACHE.clear()  # built on the corner tables
+    _backward_stats.update(hits=0, misses=0)
 
 
 def _corner_table(p: VehicleKernel, model: int, ocv: float, points: int) -> tuple[FloatArray, FloatArray]:
@@ -636,6 +676,42 @@ def _corner_table(p: VehicleKernel, model: int, ocv: float, points: int) -> tupl
     while len(_CORNER_CACHE) > CORNER_CACHE_SIZE:
         _CORNER_CACHE.popitem(last=False)
     return table[0].copy(), table[1].copy()
+
+
+# --- backward-pass cache: a lap's cornering limits and backward pass depend on the car (through
+# the corner table and the braking solves), the track's curvature, grade, spacing and closure and
+# the solver tolerances, never on the state of charge or the current limits: an endurance's speed
+# profiles and repeated laps of one car on one track share one.
+_BACKWARD_CACHE: OrderedDict[tuple[object, ...], tuple[FloatArray, FloatArray, int, int]] = OrderedDict()
+BACKWARD_CACHE_SIZE = 16  # entries kept (least recently used dropped); each 2 x nodes floats
+_backward_stats = {"hits": 0, "misses": 0}
+
+
+def backward_pass_cache_info() -> dict[str, int]:
+    """Hits, misses and entries of the backward-pass cache (since the last clear)."""
+    return {**_backward_stats, "size": len(_BACKWARD_CACHE)}
+
+
+def _backward(p: VehicleKernel, model: int, table_key: tuple[object, ...], kappa: FloatArray,
+              grade: FloatArray, ds: float, closed: bool, logk: FloatArray, logv: FloatArray,
+              tol: float, max_iter: int) -> tuple[FloatArray, FloatArray, int, int]:
+    """(cornering limits, backward-pass speeds, non-converged solves, start node), cached."""
+    key = (table_key, kappa.tobytes(), grade.tobytes(), float(ds), bool(closed), float(tol),
+           int(max_iter))
+    hit = _BACKWARD_CACHE.get(key)
+    if hit is not None:
+        _BACKWARD_CACHE.move_to_end(key)
+        _backward_stats["hits"] += 1
+        return hit
+    _backward_stats["misses"] += 1
+    vc, bwd = np.empty(kappa.size), np.empty(kappa.size)
+    bad, i0 = backward_profile(p, model, kappa, grade, ds, closed, logk, logv, tol, max_iter, vc,
+                               bwd)
+    entry = (vc, bwd, int(bad), int(i0))
+    _BACKWARD_CACHE[key] = entry
+    while len(_BACKWARD_CACHE) > BACKWARD_CACHE_SIZE:
+        _BACKWARD_CACHE.popitem(last=False)
+    return entry
 
 
 def _check_pack(vehicle: Vehicle, p: VehicleKernel) -> None:
@@ -690,8 +766,10 @@ def run_laps(vehicle: Vehicle, track: Track, n_laps: int = 1, v_start_mps: float
     worst = 0.0
     profiles = 0
     warnings: list[str] = []
-    logk, logv = _corner_table(p, model, float(ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc))
-                               if p.has_acc else math.nan, s.table_points)
+    ocv_table = float(ocv_v(p.ocv_soc, p.ocv_cell, p.n_series, soc)) if p.has_acc else math.nan
+    logk, logv = _corner_table(p, model, ocv_table, s.table_points)
+    table_key = corner_table_key(p, model, ocv_table if math.isfinite(ocv_table) else 1e9,
+                                 s.table_points)
     # pulse current: I²t state carried across laps; per-node limits start at the peak
     budget = np.array(p.i2t_budget)
     budgeted = bool(np.any(np.isfinite(budget)))
@@ -701,12 +779,16 @@ def run_laps(vehicle: Vehicle, track: Track, n_laps: int = 1, v_start_mps: float
     current_warnings: list[str] = []  # not in ``warnings``: those say the pack ran out
 
     def profile(closed_pass: bool, v0: float, soc0: float, ilim: FloatArray) -> _Profile:
-        v_out, vc_out, full = np.empty(n), np.empty(n), np.zeros(n)
+        # speed_profile's two passes: the backward one shared by every profile of this car on
+        # this track (cached), the forward one from this lap's state of charge and limits
+        vc, bwd, bad_b, i0 = _backward(p, model, table_key, kappa, grade, ds, closed_pass, logk,
+                                       logv, s.tol_mps2, s.max_iter)
+        v_out, full = np.empty(n), np.zeros(n)
         fx = np.zeros((n, 4))
-        nb = speed_profile(p, model, kappa, grade, ds, closed_pass, v0, logk, logv, soc0, elec,
-                           s.tol_mps2, s.max_iter, s.v_tol_v, s.v_iter, ilim, v_out, vc_out, fx,
-                           full)
-        return v_out, vc_out, nb, fx, full
+        nb = forward_profile(p, model, kappa, grade, ds, closed_pass, v0, i0, bad_b, bwd, vc, soc0,
+                             elec, s.tol_mps2, s.max_iter, s.v_tol_v, s.v_iter, ilim, v_out, fx,
+                             full)
+        return v_out, vc.copy(), nb, fx, full
 
     def same_i2t(a: tuple[float, float], b: tuple[float, float]) -> bool:
         return all(not math.isfinite(B) or abs(x - y) <= s.i2t_profile_tol * B

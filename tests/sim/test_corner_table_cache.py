@@ -123,3 +123,42 @@ def test_autocross_lap_is_unchanged_by_a_warm_cache(car):
     assert corner_table_cache_info()["hits"] == 1
     assert warm.time_s == cold.time_s and math.isfinite(cold.time_s)
     np.testing.assert_array_equal(warm["speed_mps"], cold["speed_mps"])
+
+
+def test_backward_pass_is_shared_by_an_endurances_profiles_and_changes_nothing(car):
+    from models.params import replace_paths
+    from models.solvers.lap import backward_pass_cache_info, backward_profile, speed_profile
+
+    track = load_track("fsae_autocross", ds_m=0.5)
+    endu = replace_paths(car, {"power_limit.software_limit_w": 40e3})
+    res = run_laps(endu, track, n_laps=4)
+    info = backward_pass_cache_info()
+    assert res.profiles_computed >= 3  # standing + the flying profiles the OCV band needs
+    assert info["misses"] == 1 and info["hits"] >= 1
+    # the split passes give what the one-call speed_profile gives, to the bit
+    p = pack(endu.validate())
+    n = track.curvature_1pm.size
+    kappa, grade = track.curvature_1pm.astype(float), track.grade_rad.astype(float)
+    logk, logv = lap._corner_table(p, 2, _ocv(endu), 160)
+    ilim = np.tile(np.array(p.i_max), (n, 1))
+    v1, vc1, fx1, full1 = np.empty(n), np.empty(n), np.zeros((n, 4)), np.zeros(n)
+    bad1 = speed_profile(p, 2, kappa, grade, track.ds_m, True, 0.0, logk, logv, 0.9, True, 1e-6, 50,
+                         0.02, 20, ilim, v1, vc1, fx1, full1)
+    vc2, bwd = np.empty(n), np.empty(n)
+    bad_b, i0 = backward_profile(p, 2, kappa, grade, track.ds_m, True, logk, logv, 1e-6, 50, vc2,
+                                 bwd)
+    v2, fx2, full2 = np.empty(n), np.zeros((n, 4)), np.zeros(n)
+    bad2 = lap.forward_profile(p, 2, kappa, grade, track.ds_m, True, 0.0, i0, bad_b, bwd, vc2, 0.9,
+                               True, 1e-6, 50, 0.02, 20, ilim, v2, fx2, full2)
+    assert bad1 == bad2
+    for a, b in ((v1, v2), (vc1, vc2), (fx1, fx2), (full1, full2)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_backward_pass_key_covers_the_track(car):
+    from models.solvers.lap import backward_pass_cache_info
+
+    run_laps(car, circle(20.0), standing_start=False)
+    run_laps(car, circle(25.0), standing_start=False)
+    run_laps(car, circle(20.0), standing_start=False)
+    assert backward_pass_cache_info() == {"hits": 1, "misses": 2, "size": 2}
