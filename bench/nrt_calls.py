@@ -12,6 +12,7 @@ must show none; the thin kernels around them allocate their work arrays (a few, 
 from __future__ import annotations
 
 import re
+from typing import Any
 
 import numpy as np
 
@@ -54,8 +55,9 @@ def main() -> None:
     out = np.empty((6000, accel.N_COLS))
     accel.accel_kernel(p, MODEL_CODES["two_track"], 1e-3, 75.0, 1e-6, 50, 0.02, 20, 0.0, 0.0, out)
     run_laps(car, load_track("fsae_autocross", ds_m=0.5), settings=LapSettings())
-    for disp in (accel.accel_kernel, lap.corner_speed_table, lap.speed_profile,
-                 lap.standing_profile, lap.energy_pass):
+    kernels: list[Any] = [accel.accel_kernel, lap.corner_speed_table, lap.backward_profile,
+                          lap.forward_profile, lap.standing_profile, lap.energy_pass]
+    for disp in kernels:
         for sig in disp.signatures:
             counts = nrt_calls(disp.inspect_asm(sig))
             print(f"{disp.__name__}:")
