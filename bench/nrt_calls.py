@@ -41,12 +41,19 @@ def nrt_calls(asm: str) -> dict[str, tuple[int, int]]:
 
 
 def _short(symbol: str) -> str:
-    m = re.search(r"(?:models|solvers)\d*\w*?(\d+)([A-Za-z_]\w*?)B\d", symbol)
-    wrapper = "cpython wrapper of " if "cpython" in symbol else ""
-    if m is None:
-        return symbol[:60]
-    n, rest = int(m.group(1)), m.group(2)
-    return wrapper + rest[:n]
+    """``module.function`` of a numba-mangled symbol (``_ZN<len><name>...B<abi>...``)."""
+    body = symbol[3:] if symbol.startswith("_ZN") else symbol
+    parts, i = [], 0
+    while i < len(body) and body[i].isdigit():
+        j = i
+        while body[j].isdigit():
+            j += 1
+        n = int(body[i:j])
+        parts.append(body[j:j + n])
+        i = j + n
+    wrapper = parts[0] == "cpython"
+    name = ".".join(parts[1:] if wrapper else parts)
+    return ("cpython wrapper of " if wrapper else "") + (name or symbol[:60])
 
 
 def main() -> None:
