@@ -4,7 +4,8 @@
 zero check from every division in the hot loops (the accel kernel runs ~35 % faster); the physics
 guards its divisions itself and the solvers check their results (a car that never finishes, a
 pack that cannot deliver, a lap that cannot be held raise with a message).
-``cache=True``: compiled code is kept on disk (see ``models/__init__.py`` for the cache folder).
+``cache=True``: compiled code is kept on disk, in a folder keyed by the sources' content (not their
+path: a new checkout or clone reuses it), see ``models/numba_cache.py``.
 ``jit_inline`` functions are inlined into their callers at numba IR level: the parameter tuple is
 then never passed through a call.
 """
@@ -18,6 +19,10 @@ from typing import TYPE_CHECKING, Any, TypeVar, cast
 import numpy as np
 import numpy.typing as npt
 from numba import njit
+
+from models.numba_cache import register
+
+register()  # before any kernel is decorated: numba picks a function's cache locator then
 
 F = TypeVar("F", bound=Callable[..., Any])
 FloatArray = npt.NDArray[np.float64]  # the float64 arrays compiled functions read and fill
