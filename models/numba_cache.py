@@ -44,7 +44,7 @@ def cache_folder() -> Path:
     return root / tag
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _content_hash(path: str, st_mtime: float, st_size: int) -> bytes:
     """SHA-256 of a file's bytes (memoised on mtime and size: a file edited while running is
     hashed again)."""
