@@ -52,7 +52,7 @@ def _content_hash(path: str, st_mtime: float, st_size: int) -> bytes:
         return hashlib.sha256(f.read()).digest()
 
 
-class SourceHashLocator(caching._CacheLocator):  # type: ignore[misc]  # numba is untyped
+class SourceHashLocator(caching._CacheLocator):
     """A numba cache locator for functions defined in the ``models`` package (module docstring)."""
 
     def __init__(self, py_func: Any, py_file: str, rel_dir: str) -> None:
@@ -82,7 +82,7 @@ class SourceHashLocator(caching._CacheLocator):  # type: ignore[misc]  # numba i
         rel_dir = ".".join(["models", *Path(rel).parent.parts])
         self = cls(py_func, py_file, rel_dir)
         try:
-            self.ensure_cache_path()
+            self.ensure_cache_path()  # type: ignore[no-untyped-call]  # numba is untyped
         except OSError:
             return None
         return self
@@ -90,6 +90,6 @@ class SourceHashLocator(caching._CacheLocator):  # type: ignore[misc]  # numba i
 
 def register() -> None:
     """Put ``SourceHashLocator`` first in numba's locator list (idempotent)."""
-    classes = caching.CacheImpl._locator_classes
+    classes: list[Any] = caching.CacheImpl._locator_classes
     if SourceHashLocator not in classes:
         classes.insert(0, SourceHashLocator)
