@@ -97,3 +97,17 @@ def test_a_changed_source_a_kernel_inlines_from_recompiles(tmp_path):
     # and the first source still finds its own copy
     again = _run_probe(tmp_path / "clone_a", cache)
     assert again["misses"] == 0 and again["hits"] == 1 and again["value"] == first["value"]
+
+
+def test_the_warm_up_starts_only_the_solvers_without_index_files(tmp_path):
+    from tests.numba_warm import cold_solvers
+
+    assert cold_solvers(tmp_path) == ["accel", "lap"]
+    (tmp_path / "models.solvers").mkdir()
+    (tmp_path / "models.solvers" / "accel.accel_kernel-70.py311.nbi").write_bytes(b"")
+    assert cold_solvers(tmp_path) == ["lap"]
+    for fn in ("speed_profile-246", "standing_profile-226"):
+        (tmp_path / "models.solvers" / f"lap.{fn}.py311.nbi").write_bytes(b"")
+    assert cold_solvers(tmp_path) == ["lap"]  # energy_pass still missing
+    (tmp_path / "models.solvers" / "lap.energy_pass-308.py311.nbi").write_bytes(b"")
+    assert cold_solvers(tmp_path) == []
