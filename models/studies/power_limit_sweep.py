@@ -252,6 +252,8 @@ def points_table(table: pd.DataFrame, vehicle: Vehicle, competition: Competition
     Columns: software_limit_w, time_s, energy_terminal_wh, soc_min, p_finish,
     points_endurance_if_finish, points_efficiency_if_finish, points_endurance, points_efficiency,
     points_if_finish, points (expected total)."""
+    import pandas as pd
+
     acc = vehicle.accumulator
     rows = []
     for r in table.sort_values("software_limit_w").itertuples(index=False):
