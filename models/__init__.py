@@ -2,8 +2,10 @@
 
 Numba's on-disk cache is invalidated only when a jitted function's own file changes, not when a
 function it inlines from another module does; so the cache lives in a folder keyed by a hash of
-the source files compiled code can depend on (``~/.cache/lapcal/numba/<hash>``, or
-``NUMBA_CACHE_DIR``): every module of this package that uses numba, and the ``models.*`` modules
+the source files compiled code can depend on (``~/.cache/lapcal/numba/<hash>-numba<ver>-py<ver>``
+under ``$XDG_CACHE_HOME`` or ``NUMBA_CACHE_DIR``, chosen by ``models.numba_cache``'s locator, which
+ignores the checkout's path so a new clone reuses it; ``CACHE_DIR`` below is numba's fallback for
+functions outside ``models/``): every module of this package that uses numba, and the ``models.*`` modules
 they import, transitively (``numba_sources``). Editing a pure-Python module (the studies, the
 event summaries) keeps the compiled code.
 """
