@@ -18,7 +18,7 @@ from ingest.problems import IngestError
 from ingest.profiles import load_profile
 from ingest.readers import delimited, text_blocks
 from tests.ingest.conftest import dyno_entry, dyno_frame, write_testday
-from tests.ingest.test_text_fastpath import CASES, PROFILES, _assert_same, _bodies, profile_dir  # noqa: F401
+from tests.ingest.test_text_fastpath import CASES, _assert_same, _bodies, _case_file, profile_dir  # noqa: F401
 
 WHOLE = 1 << 40  # a block size no test file reaches: the whole-file read
 
@@ -47,13 +47,7 @@ def _read(path, prof, block_bytes, monkeypatch=None):
 @pytest.mark.parametrize("block_bytes", [1, 7, 40])
 @pytest.mark.parametrize("pname,header,case", CASES)
 def test_blocks_equal_whole_file(pname, header, case, block_bytes, profile_dir, tmp_path, monkeypatch):  # noqa: F811
-    d = PROFILES[pname].get("text", {}).get("delimiter", ",")
-    dec = PROFILES[pname].get("text", {}).get("decimal", ".")
-    names = {"duplicate_names": ["t", "a", "a", "c"], "non_ascii_names": ["t", "Öl °C", "b µs", "c"]}.get(
-        header, ["t", "a", "b", "c"])
-    path = tmp_path / "log.csv"
-    path.write_bytes((d.join(names) + "\n" + _bodies(d, dec)[case]).encode("utf-8"))
-    prof = load_profile(pname, profile_dir)
+    path, prof = _case_file(pname, header, case, profile_dir, tmp_path)
     blocked, used = _read(path, prof, block_bytes, monkeypatch)
     whole, _ = _read(path, prof, WHOLE)
     _assert_same(blocked, whole)

@@ -68,6 +68,17 @@ def profile_dir(tmp_path_factory):
     return d
 
 
+def _case_file(pname, header, case, profile_dir, tmp_path):
+    """(path, profile) of one CASES log written with the profile's delimiter and decimal mark."""
+    d = PROFILES[pname].get("text", {}).get("delimiter", ",")
+    dec = PROFILES[pname].get("text", {}).get("decimal", ".")
+    names = {"duplicate_names": ["t", "a", "a", "c"], "non_ascii_names": ["t", "Öl °C", "b µs", "c"]}.get(
+        header, ["t", "a", "b", "c"])
+    path = tmp_path / "log.csv"
+    path.write_bytes((d.join(names) + "\n" + _bodies(d, dec)[case]).encode("utf-8"))
+    return path, load_profile(pname, profile_dir)
+
+
 def _read(path, prof, fast: bool, monkeypatch):
     used = []
 
@@ -102,13 +113,7 @@ def _assert_same(fast, slow):
 
 @pytest.mark.parametrize("pname,header,case", CASES)
 def test_fast_path_equals_string_path(pname, header, case, profile_dir, tmp_path, monkeypatch):
-    d = PROFILES[pname].get("text", {}).get("delimiter", ",")
-    dec = PROFILES[pname].get("text", {}).get("decimal", ".")
-    names = {"duplicate_names": ["t", "a", "a", "c"], "non_ascii_names": ["t", "Öl °C", "b µs", "c"]}.get(
-        header, ["t", "a", "b", "c"])
-    path = tmp_path / "log.csv"
-    path.write_bytes((d.join(names) + "\n" + _bodies(d, dec)[case]).encode("utf-8"))
-    prof = load_profile(pname, profile_dir)
+    path, prof = _case_file(pname, header, case, profile_dir, tmp_path)
     fast, used = _read(path, prof, True, monkeypatch)
     slow, _ = _read(path, prof, False, monkeypatch)
     _assert_same(fast, slow)
