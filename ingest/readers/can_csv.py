@@ -247,8 +247,10 @@ def _time_ns(col, unit: str) -> tuple[np.ndarray, np.ndarray, bool]:
                           False).to_numpy(zero_copy_only=False)
         if ok.any():
             vals = pc.cast(pc.take(sub, pa.array(np.flatnonzero(ok))), pa.float64()).to_numpy(zero_copy_only=False)
-            ns[idx[ok]] = np.round(vals * scale).astype(np.int64)
-            bad[idx[ok]] = False
+            fit = np.abs(vals) < 2.0**63 / scale  # 1e300 s is a bad time, not int64's wrap-around
+            where = idx[ok][fit]
+            ns[where] = np.round(vals[fit] * scale).astype(np.int64)
+            bad[where] = False
             exact = False
     return ns, bad, exact
 

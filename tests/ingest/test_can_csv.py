@@ -355,3 +355,21 @@ def test_mf4_bus_logging_with_two_dbcs_first_wins(tmp_path):
     assert tab.meta["unit_origin"]["SOC"] == "DBC bms.dbc"
     k = np.searchsorted(tab.time, 0.5)
     assert tab.columns["MotorSpeed_RL"][k] == pytest.approx(1050, abs=2.0)
+
+
+def test_a_time_too_large_for_int64_ns_is_a_bad_time_not_a_wrapped_number():
+    """'1e300' (s) matches the float pattern but times 1e9 ns overflows int64: it must be a bad
+    time (the row dropped with the others), never the cast's wrap-around value."""
+    import warnings
+
+    import pyarrow as pa
+
+    from ingest.readers.can_csv import _time_ns
+
+    col = pa.array(["1.5", "1.6e0", "1e300", "-1e300", "2.25"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # the old cast warned "invalid value"
+        ns, bad, exact = _time_ns(col, "s")
+    assert bad.tolist() == [False, False, True, True, False]
+    assert ns[[0, 1, 4]].tolist() == [1_500_000_000, 1_600_000_000, 2_250_000_000]
+    assert not exact
