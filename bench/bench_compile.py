@@ -50,6 +50,7 @@ def _child(events: list[str]) -> None:
         t3 = time.perf_counter()
         out["events"][event] = {"first_s": t2 - t1, "second_s": t3 - t2}
     compiled: dict[str, list[str]] = {}
+    times: dict[str, list[float]] = {}
     hits = misses = 0
     for name, mod in list(sys.modules.items()):
         if not name.startswith("models"):
@@ -57,9 +58,14 @@ def _child(events: list[str]) -> None:
         for attr, obj in vars(mod).items():
             if isinstance(obj, CPUDispatcher) and obj.signatures and obj.__module__ == name:
                 compiled[f"{name}.{attr}"] = [str(s) for s in obj.signatures]
+                # numba's compiler_lock timer per signature [s]: the whole compile of that entry
+                # point, nested compiles of the non-inlined functions it calls first included
+                times[f"{name}.{attr}"] = [
+                    float(obj.overloads[s].metadata.get("timers", {}).get("compiler_lock", 0.0))
+                    if obj.overloads[s].metadata else 0.0 for s in obj.signatures]
                 hits += sum(obj.stats.cache_hits.values())
                 misses += sum(obj.stats.cache_misses.values())
-    out.update(compiled=compiled, cache_hits=hits, cache_misses=misses)
+    out.update(compiled=compiled, compile_s=times, cache_hits=hits, cache_misses=misses)
     print(json.dumps(out))
 
 
@@ -80,6 +86,19 @@ def _run(events: list[str], cache_dir: Path) -> dict:
     return out
 
 
+def _elide_tuple(sig: str, head: str) -> str:
+    """``sig`` with the field types of every ``head...)`` (the parameter tuple) elided."""
+    out, i = [], 0
+    while (j := sig.find(head, i)) >= 0:
+        k, depth = j + len(head), 1
+        while depth and k < len(sig):
+            depth += {"(": 1, ")": -1}.get(sig[k], 0)
+            k += 1
+        out.append(sig[i:j] + head + "...)")
+        i = k
+    return "".join(out) + sig[i:]
+
+
 def _line(label: str, r: dict) -> str:
     ev = "  ".join(f"{e} {v['first_s']:.2f}/{v['second_s'] * 1e3:.1f}ms" for e, v in r["events"].items())
     n_sig = sum(len(s) for s in r["compiled"].values())
@@ -94,7 +113,9 @@ def main() -> None:
     ap.add_argument("--events", nargs="+", default=list(EVENTS), choices=EVENTS)
     ap.add_argument("--repeat", type=int, default=1, help="cold/warm pairs per event (best is printed)")
     ap.add_argument("--no-all", action="store_true", help="skip the all-events-in-one-process run")
-    ap.add_argument("--signatures", action="store_true", help="print the compiled signatures")
+    ap.add_argument("--signatures", action="store_true",
+                    help="print the compiled signatures and each one's cold compile time "
+                         "(numba's compiler_lock timer, nested compiles included)")
     args = ap.parse_args()
     if args.child:
         _child(args.child)
@@ -116,7 +137,10 @@ def main() -> None:
             print(_line(label, best[label]))
         if args.signatures:
             for fn, sigs in sorted(best["cold"]["compiled"].items()):
-                print(f"   {fn}: {'; '.join(sigs)}")
+                secs = best["cold"].get("compile_s", {}).get(fn, [])
+                when = ", ".join(f"{t:.1f}" for t in secs)
+                short = [_elide_tuple(s, "VehicleKernel(") for s in sigs]
+                print(f"   {fn}: {'; '.join(short)}  [cold compile_lock s: {when}]")
         sys.stdout.flush()
 
 
