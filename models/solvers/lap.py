@@ -161,7 +161,7 @@ def _interp_corner(tab_logk: FloatArray, tab_logv: FloatArray, kappa: float) -> 
     return math.exp(lv)
 
 
-@jit_inline
+@jit_loop
 def forward_pass(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatArray, ds: float,
                  closed: bool, i0: int, v0: float, cap: FloatArray, vc: FloatArray,
                  soc_start: float, elec: bool, tol: float, max_iter: int, v_tol: float, v_iter: int,
@@ -256,8 +256,11 @@ def _standing_loop(p: VehicleKernel, model: int, kappa: FloatArray, grade: Float
         full_out[i] = full_fly[i]
         for q in range(4):
             fx_out[i, q] = fx_fly[i, q]
-    return forward_pass(p, model, kappa, grade, ds, False, 0, 0.0, v_fly, vc, soc_start, elec,
-                        tol, max_iter, v_tol, v_iter, True, ilim, v_out, fx_out, full_out, w)
+    # bool()/int(): plain (not literal) argument types, so both passes call the one compiled
+    # forward_pass (with literal constants numba would compile it again for this call site)
+    return forward_pass(p, model, kappa, grade, ds, bool(False), int(0), 0.0,  # noqa: UP018
+                        v_fly, vc, soc_start, elec, tol, max_iter, v_tol, v_iter,
+                        bool(True), ilim, v_out, fx_out, full_out, w)  # noqa: UP018
 
 
 @jit
@@ -366,7 +369,8 @@ def _forward_loop(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatA
     bad = bad_backward
     v0 = bwd[i0] if closed else min(v_start, bwd[0])
     nb, _ = forward_pass(p, model, kappa, grade, ds, closed, i0, v0, bwd, vc, soc_start, elec,
-                         tol, max_iter, v_tol, v_iter, False, ilim, v_out, fx_out, full_out, w)
+                         tol, max_iter, v_tol, v_iter, bool(False),  # noqa: UP018 (see above)
+                         ilim, v_out, fx_out, full_out, w)
     bad += nb
     if not closed:
         full_out[n - 1] = 0.0
