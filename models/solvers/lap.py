@@ -128,21 +128,27 @@ def corner_speed_table(p: VehicleKernel, model: int, kappas: FloatArray, v_dc: f
 def _corner_table_loop(p: VehicleKernel, model: int, kappas: FloatArray, v_dc: float,
                        out_v: FloatArray, w: FloatArray) -> None:
     """``corner_speed_table``'s bisections, without reference counting (``jit_loop``)."""
+    # one call site of _corner_feasible (numba inlines it once): step -1 probes the ceiling,
+    # steps 0-59 bisect, the same evaluations in the same order as a probe then a bisection
     for j in range(kappas.shape[0]):
         k = kappas[j]
         lo, hi = 0.0, V_CEILING_MPS
-        if _corner_feasible(p, model, hi, k, v_dc, w):
-            out_v[j] = math.inf
-            continue
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if _corner_feasible(p, model, mid, k, v_dc, w):
+        above = False  # feasible at the ceiling: no cornering limit
+        for step in range(-1, 60):
+            mid = hi if step < 0 else 0.5 * (lo + hi)
+            feasible = _corner_feasible(p, model, mid, k, v_dc, w)
+            if step < 0:
+                if feasible:
+                    above = True
+                    break
+                continue
+            if feasible:
                 lo = mid
             else:
                 hi = mid
             if hi - lo < 1e-4:
                 break
-        out_v[j] = lo
+        out_v[j] = math.inf if above else lo
 
 
 @jit_inline
