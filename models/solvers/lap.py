@@ -128,21 +128,27 @@ def corner_speed_table(p: VehicleKernel, model: int, kappas: FloatArray, v_dc: f
 def _corner_table_loop(p: VehicleKernel, model: int, kappas: FloatArray, v_dc: float,
                        out_v: FloatArray, w: FloatArray) -> None:
     """``corner_speed_table``'s bisections, without reference counting (``jit_loop``)."""
+    # one call site of _corner_feasible (numba inlines it once): step -1 probes the ceiling,
+    # steps 0-59 bisect, the same evaluations in the same order as a probe then a bisection
     for j in range(kappas.shape[0]):
         k = kappas[j]
         lo, hi = 0.0, V_CEILING_MPS
-        if _corner_feasible(p, model, hi, k, v_dc, w):
-            out_v[j] = math.inf
-            continue
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if _corner_feasible(p, model, mid, k, v_dc, w):
+        above = False  # feasible at the ceiling: no cornering limit
+        for step in range(-1, 60):
+            mid = hi if step < 0 else 0.5 * (lo + hi)
+            feasible = _corner_feasible(p, model, mid, k, v_dc, w)
+            if step < 0:
+                if feasible:
+                    above = True
+                    break
+                continue
+            if feasible:
                 lo = mid
             else:
                 hi = mid
             if hi - lo < 1e-4:
                 break
-        out_v[j] = lo
+        out_v[j] = math.inf if above else lo
 
 
 @jit_inline
@@ -161,7 +167,7 @@ def _interp_corner(tab_logk: FloatArray, tab_logv: FloatArray, kappa: float) -> 
     return math.exp(lv)
 
 
-@jit_inline
+@jit_loop
 def forward_pass(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatArray, ds: float,
                  closed: bool, i0: int, v0: float, cap: FloatArray, vc: FloatArray,
                  soc_start: float, elec: bool, tol: float, max_iter: int, v_tol: float, v_iter: int,
@@ -256,8 +262,11 @@ def _standing_loop(p: VehicleKernel, model: int, kappa: FloatArray, grade: Float
         full_out[i] = full_fly[i]
         for q in range(4):
             fx_out[i, q] = fx_fly[i, q]
-    return forward_pass(p, model, kappa, grade, ds, False, 0, 0.0, v_fly, vc, soc_start, elec,
-                        tol, max_iter, v_tol, v_iter, True, ilim, v_out, fx_out, full_out, w)
+    # bool()/int(): plain (not literal) argument types, so both passes call the one compiled
+    # forward_pass (with literal constants numba would compile it again for this call site)
+    return forward_pass(p, model, kappa, grade, ds, bool(False), int(0), 0.0,  # noqa: UP018
+                        v_fly, vc, soc_start, elec, tol, max_iter, v_tol, v_iter,
+                        bool(True), ilim, v_out, fx_out, full_out, w)  # noqa: UP018
 
 
 @jit
@@ -366,7 +375,8 @@ def _forward_loop(p: VehicleKernel, model: int, kappa: FloatArray, grade: FloatA
     bad = bad_backward
     v0 = bwd[i0] if closed else min(v_start, bwd[0])
     nb, _ = forward_pass(p, model, kappa, grade, ds, closed, i0, v0, bwd, vc, soc_start, elec,
-                         tol, max_iter, v_tol, v_iter, False, ilim, v_out, fx_out, full_out, w)
+                         tol, max_iter, v_tol, v_iter, bool(False),  # noqa: UP018 (see above)
+                         ilim, v_out, fx_out, full_out, w)
     bad += nb
     if not closed:
         full_out[n - 1] = 0.0
