@@ -60,9 +60,9 @@ def _child(events: list[str]) -> None:
                 compiled[f"{name}.{attr}"] = [str(s) for s in obj.signatures]
                 # numba's compiler_lock timer per signature [s]: the whole compile of that entry
                 # point, nested compiles of the non-inlined functions it calls first included
+                metas = [getattr(obj.overloads[s], "metadata", None) for s in obj.signatures]  # untyped in numba's stubs
                 times[f"{name}.{attr}"] = [
-                    float(obj.overloads[s].metadata.get("timers", {}).get("compiler_lock", 0.0))
-                    if obj.overloads[s].metadata else 0.0 for s in obj.signatures]
+                    float(m.get("timers", {}).get("compiler_lock", 0.0)) if m else 0.0 for m in metas]
                 hits += sum(obj.stats.cache_hits.values())
                 misses += sum(obj.stats.cache_misses.values())
     out.update(compiled=compiled, compile_s=times, cache_hits=hits, cache_misses=misses)
