@@ -60,7 +60,8 @@ def _child(events: list[str]) -> None:
                 compiled[f"{name}.{attr}"] = [str(s) for s in obj.signatures]
                 # numba's compiler_lock timer per signature [s]: the whole compile of that entry
                 # point, nested compiles of the non-inlined functions it calls first included
-                metas = [getattr(obj.overloads[s], "metadata", None) for s in obj.signatures]  # untyped in numba's stubs
+                # getattr: CompileResult.metadata is missing from numba's stubs
+                metas = [getattr(obj.overloads[s], "metadata", None) for s in obj.signatures]
                 times[f"{name}.{attr}"] = [
                     float(m.get("timers", {}).get("compiler_lock", 0.0)) if m else 0.0 for m in metas]
                 hits += sum(obj.stats.cache_hits.values())
