@@ -225,7 +225,7 @@ def _run_hash(manifest: Manifest, rs: RunSpec, file_info: list[dict]) -> str:
            "testday": manifest.attributes(),  # stored in the run's metadata, so part of its content
            "corners": list(manifest.driven_corners),
            "units": sha256_file(Path(__file__).resolve().parents[1] / "conf" / "units.yaml"),
-           "plausibility": plausibility.config_sha256(manifest.vehicle)}
+           "plausibility": plausibility.config_sha256(manifest.vehicle, raw_root=Path(manifest.root).parent)}
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()
 
 
@@ -255,7 +255,7 @@ def _ingest_run(manifest: Manifest, rs: RunSpec, cat, outdir: Path, staging: Pat
             res.problems = cat.problems_of(manifest.testday, rs.run)  # still true: same inputs
             return res, None
         mapped: list[MappedFile] = []
-        vehicle, vproblem = plausibility.vehicle_or_problem(manifest.vehicle)
+        vehicle, vproblem = plausibility.vehicle_or_problem(manifest.vehicle, Path(manifest.root).parent)
         problems.extend([vproblem] if vproblem else [])
         headers: list[tuple[dict, float]] = []  # (logger metadata, shift of the file's clock onto the run's)
         for fs, prof, dbc in profiles:

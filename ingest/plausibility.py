@@ -127,18 +127,42 @@ def _vehicle(name: str):
 VEHICLE_DIR = CONFIG_PATH.parent / "vehicle"
 
 
-def design_vehicle_name(name: str) -> str | None:
+def design_vehicle_name(name: str, raw_root: Path | str | None = None, _depth: int = 0) -> str | None:
     """The design vehicle a name stands for: a calibrated car (``calibrated/<day>``) is followed
     through ``provenance.design_vehicle`` to the config it was fitted from
     (``pipelines.config.root_design_name``; pack layout, motor speed and controller limits are
-    design quantities; a fitted, lower current limit must not make the checks stricter). None
-    when a config in the chain does not exist (or the chain loops)."""
+    design quantities; a fitted, lower current limit must not make the checks stricter).
+
+    When ``calibrated/<day>.yaml`` does not exist yet (a fresh clone's first ingest: that day is
+    calibrated after every day is ingested), the chain goes on through ``<raw_root>/<day>/testday.yaml``'s
+    ``vehicle:`` (the car that day was run and calibrated from), so a day's limits do not depend on
+    the order the pipeline ran in. None when neither resolves (or the chain loops)."""
     try:
         st = (VEHICLE_DIR / f"{name}.yaml").stat()
         stamp = (st.st_mtime_ns, st.st_size)
     except (OSError, ValueError):
         stamp = None
-    return _design_vehicle_name(name, stamp)
+    found = _design_vehicle_name(name, stamp)
+    if found is not None or raw_root is None or _depth >= 20 or not name.startswith("calibrated/"):
+        return found
+    base = _raw_day_vehicle(Path(raw_root), name.split("/", 1)[1])
+    return None if base is None or base == name else design_vehicle_name(base, raw_root, _depth + 1)
+
+
+def _raw_day_vehicle(raw_root: Path, day: str) -> str | None:
+    """``vehicle:`` of ``<raw_root>/<day>/testday.yaml`` (through the bounded, validated manifest
+    loader), None when that day or its vehicle is absent or the manifest is invalid."""
+    from ingest.testday import load_manifest
+    if not day or "/" in day or "\\" in day or day.startswith("."):
+        return None
+    root = raw_root / day
+    if not (root / "testday.yaml").is_file():
+        return None
+    try:
+        manifest, _ = load_manifest(root)
+    except Exception:  # noqa: BLE001 - an invalid other day: no limits from it (its own ingest says why)
+        return None
+    return str(manifest.vehicle) if manifest.vehicle else None
 
 
 @functools.lru_cache(maxsize=64)
@@ -152,14 +176,14 @@ def _design_vehicle_name(name: str, stamp) -> str | None:
         return None
 
 
-def vehicle_or_problem(name: str | None):
+def vehicle_or_problem(name: str | None, raw_root: Path | str | None = None):
     """(Vehicle or None, info Problem or None) for the test day's ``vehicle:`` name; limits come
-    from its design vehicle (``design_vehicle_name``)."""
+    from its design vehicle (``design_vehicle_name``; ``raw_root``: the folder of every test day)."""
     if not name:
         return None, Problem("info", "qc_no_vehicle", "the test day names no vehicle: generic plausibility "
                              "limits only (set `vehicle:` in testday.yaml to check pack, motor and "
                              "controller limits)", file="testday.yaml")
-    design = design_vehicle_name(str(name))
+    design = design_vehicle_name(str(name), raw_root)
     if design is None:
         return None, Problem("info", "qc_no_vehicle", f"vehicle {name!r}: no conf/vehicle/{name}.yaml (or its design "
                              "vehicle) yet: generic plausibility limits only", file="testday.yaml")
@@ -310,11 +334,12 @@ def build_limits(vehicle, attrs: dict, profile=None, vehicle_name: str | None = 
     )
 
 
-def config_sha256(vehicle_name: str | None, config_path: Path | str = CONFIG_PATH) -> str:
+def config_sha256(vehicle_name: str | None, config_path: Path | str = CONFIG_PATH,
+                  raw_root: Path | str | None = None) -> str:
     """Hash of what the limits depend on (plausibility.yaml, the design vehicle's YAML): part of
     a run's content hash, so changing a limit re-ingests."""
     h = hashlib.sha256(Path(config_path).read_bytes())
-    design = design_vehicle_name(str(vehicle_name)) if vehicle_name else None
+    design = design_vehicle_name(str(vehicle_name), raw_root) if vehicle_name else None
     if design is not None:
         h.update(design.encode() + (VEHICLE_DIR / f"{design}.yaml").read_bytes())
     return h.hexdigest()

@@ -266,6 +266,29 @@ def test_a_calibrated_vehicle_is_checked_against_its_design(tmp_path, monkeypatc
     assert vehicle is None and problem.severity == "info" and "generic" in problem.message
 
 
+def test_a_day_on_a_not_yet_calibrated_car_gets_its_base_days_design_limits(tmp_path, monkeypatch):
+    """A fresh clone ingests every day before any is calibrated: a day whose vehicle is
+    ``calibrated/<day1>`` takes the design car of <day1>'s own testday.yaml, so its checks (and its
+    content hash) are the same before and after <day1>'s calibrated config exists."""
+    vdir, raw = tmp_path / "vehicle", tmp_path / "raw"
+    (vdir / "calibrated").mkdir(parents=True)
+    (vdir / "wr217e.yaml").write_text("name: wr217e\n")
+    for day, car in (("day1", "wr217e"), ("day2", "calibrated/day1"), ("loop", "calibrated/loop")):
+        (raw / day).mkdir(parents=True)
+        (raw / day / "testday.yaml").write_text(f"testday: {day}\nvehicle: {car}\nfiles:\n"
+                                                "- {file: a.csv, logger: canonical_csv, run: r, kind: track}\n")
+    monkeypatch.setattr(qc, "VEHICLE_DIR", vdir)
+    assert qc.design_vehicle_name("calibrated/day1") is None  # without the raw days: unknown
+    assert qc.design_vehicle_name("calibrated/day1", raw) == "wr217e"
+    assert qc.design_vehicle_name("calibrated/day2", raw) == "wr217e"  # through two days
+    assert qc.design_vehicle_name("calibrated/loop", raw) is None  # a day naming itself
+    assert qc.design_vehicle_name("calibrated/absent", raw) is None
+    before = qc.config_sha256("calibrated/day1", raw_root=raw)
+    (vdir / "calibrated" / "day1.yaml").write_text("name: wr217e\nprovenance: {design_vehicle: wr217e}\n")
+    assert qc.design_vehicle_name("calibrated/day1", raw) == "wr217e"
+    assert qc.config_sha256("calibrated/day1", raw_root=raw) == before  # no re-ingest once calibrated
+
+
 def test_every_physical_canonical_channel_has_a_range():
     """Found by the fuzz test: -1e12 in an AiM VerticalAcc column (accel_vert_mps2) was ingested
     silently, the channel having no range in conf/plausibility.yaml. Counters and ids
