@@ -39,14 +39,15 @@ def _values(start: float, step: float, n: int) -> list[str]:
     return [f"{start + i * step:.4g}" for i in range(n)]
 
 
-def _sweep(launcher: list[str], ratios: list[str], mus: list[str], out: Path) -> float:
+def _sweep(launcher: list[str], ratios: list[str], mus: list[str], out: Path,
+           client_env: dict[str, str] | None = None) -> float:
     """Wall time [s] of one multirun process; checks every job wrote its point.csv."""
     if out.exists():
         shutil.rmtree(out)
     args = [sys.executable, "-m", "pipelines.study", "-m", *launcher, "study=point",
             f"vehicle.rear.gear_ratio={','.join(ratios)}", f"vehicle.mu_long={','.join(mus)}",
             "plots=false", "progress=false", "cache_dir=null", f"hydra.sweep.dir={out}"]
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "PYTHONPATH": str(ROOT), **(client_env or {})}
     env.pop("RAY_ADDRESS", None)
     t0 = time.perf_counter()
     r = subprocess.run(args, cwd=ROOT, env=env, capture_output=True, text=True)
@@ -83,16 +84,18 @@ def main() -> None:
     times: dict[str, list[float]] = {}
     with ExitStack() as stack:
         configs: dict[str, list[str]] = {}
+        envs: dict[str, dict[str, str]] = {}  # each head's authentication token for its driver
         for cpus in (1, 2):
             t0 = time.perf_counter()
             head = stack.enter_context(local_head(num_cpus=cpus))
             print(f"ray start --head --num-cpus {cpus}: {time.perf_counter() - t0:.1f} s ({head.address})")
             configs[f"ray {cpus} CPU"] = ["hydra/launcher=lapcal_ray", f"hydra.launcher.address={head.address}"]
+            envs[f"ray {cpus} CPU"] = head.client_env
         for jobs in (1, 2):
             configs[f"joblib n_jobs={jobs}"] = ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}"]
         for rnd in range(a.repeat):
             for name, launcher in configs.items():
-                wall = _sweep(launcher, ratios, mus, tmp / name.replace(" ", "_").replace("=", ""))
+                wall = _sweep(launcher, ratios, mus, tmp / name.replace(" ", "_").replace("=", ""), envs.get(name))
                 times.setdefault(name, []).append(wall)
                 print(f"  round {rnd + 1}: {name}: {wall:.1f} s", flush=True)
     shutil.rmtree(tmp, ignore_errors=True)

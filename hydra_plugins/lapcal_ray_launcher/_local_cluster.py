@@ -4,11 +4,16 @@
 ``--block`` keeps the head process (and the GCS, raylet and workers it spawns, in its own process
 group) a child of the caller, so ``stop`` ends exactly the processes it started, never other Ray
 clusters on the machine (``ray stop`` would end all of them).
+
+Ray ≥ 2.5x enables token authentication and reads the token from ``~/.ray/auth_token``, which a
+fresh machine (CI) does not have: the head gets a fresh random token through ``RAY_AUTH_TOKEN``,
+and ``LocalHead.client_env`` carries it for the drivers that connect (never written to disk).
 """
 
 from __future__ import annotations
 
 import os
+import secrets
 import shutil
 import signal
 import socket
@@ -24,11 +29,13 @@ from pathlib import Path
 
 @dataclass(frozen=True)
 class LocalHead:
-    """A running head: ``address`` (``127.0.0.1:<port>``) and its ``temp_dir`` (sessions, logs)."""
+    """A running head: ``address`` (``127.0.0.1:<port>``), its ``temp_dir`` (sessions, logs) and
+    ``client_env``, the environment a driver needs to connect (its authentication token)."""
 
     address: str
     temp_dir: Path
     process: subprocess.Popen[bytes]
+    client_env: dict[str, str]
 
 
 def _free_port() -> int:
@@ -48,7 +55,8 @@ def local_head(num_cpus: int, start_timeout_s: float = 90.0) -> Iterator[LocalHe
     temp = Path(tempfile.mkdtemp(prefix="lrt", dir="/tmp"))  # short: Ray's socket paths are limited
     log_path = temp / "head.log"
     port = _free_port()
-    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
+    client_env = {"RAY_AUTH_TOKEN": secrets.token_hex(32)}  # the format of `ray get-auth-token --generate`
+    env = {**{k: v for k, v in os.environ.items() if k not in ("RAY_ADDRESS", "RAY_AUTH_TOKEN_PATH")}, **client_env}
     with log_path.open("wb") as log:
         head = subprocess.Popen(
             [str(ray_cli()), "start", "--head", "--block", f"--port={port}",
@@ -62,7 +70,7 @@ def local_head(num_cpus: int, start_timeout_s: float = 90.0) -> Iterator[LocalHe
                 raise RuntimeError(f"ray start failed ({log_path}):\n"
                                    f"{log_path.read_text(errors='replace')[-3000:]}")
             time.sleep(0.2)
-        yield LocalHead(f"127.0.0.1:{port}", temp, head)
+        yield LocalHead(f"127.0.0.1:{port}", temp, head, client_env)
     finally:
         stop(head)
         shutil.rmtree(temp, ignore_errors=True)

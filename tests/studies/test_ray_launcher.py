@@ -32,20 +32,22 @@ SEEDED = ("4.0", "5.0")  # points the joblib run's cache hands to the Ray run
 
 @pytest.fixture(scope="module")
 def ray_head():
-    """A 2-CPU local Ray head this module starts and stops: (address, its temp dir)."""
+    """A 2-CPU local Ray head this module starts and stops: (address, its temp dir, the
+    environment a driver needs to connect: its authentication token)."""
     from hydra_plugins.lapcal_ray_launcher._local_cluster import local_head, ray_cli
 
     if not ray_cli().exists():
         pytest.skip(f"ray CLI not found at {ray_cli()}")
     with local_head(num_cpus=2) as head:
-        yield head.address, head.temp_dir
+        yield head.address, head.temp_dir, head.client_env
 
 
-def _multirun(cwd: Path, launcher_args: list[str], cache: str, sweep: str) -> subprocess.CompletedProcess:
+def _multirun(cwd: Path, launcher_args: list[str], cache: str, sweep: str,
+              client_env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     args = [sys.executable, "-m", "pipelines.study", "-m", *launcher_args, "study=point",
             f"vehicle.rear.gear_ratio={','.join(RATIOS)}", "plots=false", "progress=false",
             f"cache_dir={cache}", f"hydra.sweep.dir={sweep}"]
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "RAY_ADDRESS": ""}
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "RAY_ADDRESS": "", **(client_env or {})}
     r = subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True, timeout=180)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
     return r
@@ -73,7 +75,7 @@ def _key(ratio: str) -> str:
 
 
 def test_ray_multirun_matches_joblib_and_reuses_cached_points(tmp_path, ray_head):
-    address, ray_temp = ray_head
+    address, ray_temp, client_env = ray_head
     _multirun(tmp_path, ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"], "cache_joblib", "joblib")
     joblib_jobs = _jobs(tmp_path / "joblib")
     assert sorted(joblib_jobs) == sorted(RATIOS)
@@ -87,7 +89,7 @@ def test_ray_multirun_matches_joblib_and_reuses_cached_points(tmp_path, ray_head
         shutil.copy(src, tmp_path / "cache_ray" / k[:2] / src.name)
 
     r = _multirun(tmp_path, ["hydra/launcher=lapcal_ray", f"hydra.launcher.address={address}"],
-                  "cache_ray", "ray")
+                  "cache_ray", "ray", client_env)
     assert "lapcal_ray: 4 jobs on a Ray cluster of 2 CPUs" in r.stderr + r.stdout
     ray_jobs = _jobs(tmp_path / "ray")
     assert sorted(ray_jobs) == sorted(RATIOS)
@@ -112,7 +114,7 @@ def test_ray_multirun_matches_joblib_and_reuses_cached_points(tmp_path, ray_head
 
     # Again, the configs composed on the driver this time: every point from the cache, same numbers.
     _multirun(tmp_path, ["hydra/launcher=lapcal_ray", f"hydra.launcher.address={address}",
-                         "hydra.launcher.compose=driver"], "cache_ray", "ray_again")
+                         "hydra.launcher.compose=driver"], "cache_ray", "ray_again", client_env)
     again = _jobs(tmp_path / "ray_again")
     for ratio in RATIOS:
         cache = json.loads((again[ratio] / "provenance.json").read_text())["cache"]
