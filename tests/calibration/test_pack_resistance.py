@@ -123,18 +123,26 @@ def test_pack_resistance_from_a_dyno_run(car):
     check(r, r_true)
 
 
+def _held_current(rng, n, rate_hz, hold_s, draw):
+    """n samples of a current held for uniform(*hold_s) s at a time, each level ``draw(rng)`` [A]
+    (the hold is drawn before the level, as the logs below always did)."""
+    i = np.zeros(n)
+    k = 0
+    while k < n:
+        m = int(rng.uniform(*hold_s) * rate_hz)
+        i[k:k + m] = draw(rng)
+        k += m
+    return i
+
+
 def _cell_scale_log(seed=0, r_ohm=2e-3, n=6000, rate_hz=10.0, capacity_ah=3.0):
     """One cell on a track-like current (0..30 A held 2–6 s, some regen), R = 2 mΩ, 0.5 mV noise."""
     import pandas as pd
 
     rng = np.random.default_rng(seed)
     t = np.arange(n) / rate_hz
-    i = np.zeros(n)
-    k = 0
-    while k < n:
-        m = int(rng.uniform(2, 6) * rate_hz)
-        i[k:k + m] = rng.uniform(0, 30) if rng.random() < 0.8 else rng.uniform(-10, 0)
-        k += m
+    i = _held_current(rng, n, rate_hz, (2, 6),
+                      lambda r: r.uniform(0, 30) if r.random() < 0.8 else r.uniform(-10, 0))
     soc = 0.9 - np.cumsum(i) / rate_hz / 3600 / capacity_ah
     v = 3.3 + 0.9 * soc - i * r_ohm + rng.normal(0, 0.5e-3, n)
     return pd.DataFrame({"time_s": t, "pack_voltage_v": v, "pack_current_a": i,
@@ -180,12 +188,7 @@ def _solver_log(seed=0, r_ohm=0.3, n=15000, rate_hz=50.0, capacity_ah=10.0, nois
 
     rng = np.random.default_rng(seed)
     t = np.arange(n) / rate_hz
-    i = np.zeros(n)
-    k = 0
-    while k < n:
-        m = int(rng.uniform(1, 4) * rate_hz)
-        i[k:k + m] = rng.uniform(0, 150)
-        k += m
+    i = _held_current(rng, n, rate_hz, (1, 4), lambda r: r.uniform(0, 150))
     soc = 0.95 - np.r_[0.0, np.cumsum(i[:-1])] / rate_hz / 3600 / capacity_ah
     knots = np.linspace(0.0, 1.0, 11)
     ocv = 500.0 + 150.0 * knots
